@@ -1,0 +1,7 @@
+"""gearscope: damage detection in wind-turbine gearboxes with the mrDMD.
+
+A pure-Python API over the private native module ``gearscope._core``.
+"""
+from gearscope import _core  # noqa: F401
+
+__all__ = []

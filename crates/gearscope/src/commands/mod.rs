@@ -1,0 +1,6 @@
+//! The subcommands of the `gearscope` command-line tool, one module each.
+//! Each module owns its clap `Args` struct and a `run` function.
+
+pub mod baseline;
+pub mod detect;
+pub mod simulate;

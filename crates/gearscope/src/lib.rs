@@ -1,0 +1,8 @@
+//! gearscope: damage detection in wind-turbine gearboxes with the
+//! multi-resolution dynamic mode decomposition.
+//!
+//! This crate composes the numerical core ([`mrdmd`]), signal processing
+//! ([`sigproc`]) and the simulator ([`gearsim`]) into the damage-detection
+//! pipeline, file I/O, figures and the command-line tool.
+
+pub mod commands;

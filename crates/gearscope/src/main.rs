@@ -1,0 +1,41 @@
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use gearscope::commands;
+
+/// Damage detection in wind-turbine gearboxes with the multi-resolution DMD.
+#[derive(Parser)]
+#[command(name = "gearscope", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate the spur-gear pair (healthy or cracked, steady or turbulent wind).
+    Simulate(commands::simulate::SimulateArgs),
+    /// Run the mrDMD residual damage-detection pipeline on a vibration signal.
+    Detect(commands::detect::DetectArgs),
+    /// Run a classical baseline method (FFT, TSA or EMD) on a vibration signal.
+    Baseline(commands::baseline::BaselineArgs),
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Simulate(args) => commands::simulate::run(args),
+        Command::Detect(args) => commands::detect::run(args),
+        Command::Baseline(args) => commands::baseline::run(args),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
