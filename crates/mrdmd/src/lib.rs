@@ -3,4 +3,27 @@
 //!
 //! Paper sections 3.1-3.3 (Algorithms 1 and 2); semantics follow PyDMD's
 //! `DMD` and `MrDMD` as fixed in DESIGN.md section 2.
+//!
+//! - [`Dmd`]: one DMD ([`Rank`] rules, projected or exact modes).
+//! - [`Mrdmd`]: the multi-resolution DMD of a snapshot matrix.
+//! - [`hankel`]: the time-delay embedding of a scalar signal.
+//! - [`TimeDelayMrdmd`]: the engine interface used by the damage pipeline;
+//!   [`DenseEngine`] is the reference implementation.
 #![deny(missing_docs)]
+
+pub mod dmd;
+pub mod engine;
+pub mod error;
+pub mod hankel;
+pub mod mrdmd;
+pub mod rank;
+
+pub use dmd::{Dmd, DmdOptions, ModeKind};
+pub use engine::{BinSummary, Decomposition, DenseEngine, Request, TimeDelayMrdmd};
+pub use error::{Error, Result};
+pub use hankel::hankel;
+pub use mrdmd::{Bin, Mrdmd, MrdmdOptions};
+pub use rank::Rank;
+
+/// Complex double, as used for eigenvalues, modes and amplitudes.
+pub use faer::c64;

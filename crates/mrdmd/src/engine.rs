@@ -1,0 +1,199 @@
+//! The interface of a time-delay mrDMD engine, and the dense engine.
+//!
+//! Algorithm 2 of the paper needs, from an mrDMD of the Hankel embedding of
+//! one signal, only a few things: the residual `r_i` of some snapshots, the
+//! per-level components `p_i^l`, and per-bin summaries (rank, eigenvalues,
+//! slow modes). An engine computes exactly what a [`Request`] asks for.
+//! [`DenseEngine`] materialises the Hankel matrix and runs [`Mrdmd`]; it is
+//! the reference that structure-exploiting engines are tested against.
+
+use faer::{c64, Mat};
+
+use crate::error::{Error, Result};
+use crate::hankel::{check_signal, embedding_shape, hankel};
+use crate::mrdmd::{Mrdmd, MrdmdOptions};
+
+/// What the caller needs.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Request {
+    /// Snapshot indices whose residual `r_i` (and components) are wanted.
+    pub snapshots: Vec<usize>,
+    /// Fit every bin of every level (otherwise only the bins the requested
+    /// snapshots depend on).
+    pub all_bins: bool,
+    /// Also return the per-level components `p_i^l` of the requested snapshots.
+    pub components: bool,
+    /// Also return the slow modes of every fitted bin (as dense columns).
+    pub modes: bool,
+}
+
+impl Default for Request {
+    /// `r_0` only.
+    fn default() -> Self {
+        Request {
+            snapshots: vec![0],
+            all_bins: false,
+            components: false,
+            modes: false,
+        }
+    }
+}
+
+/// Summary of one fitted bin.
+#[derive(Debug, Clone)]
+pub struct BinSummary {
+    /// Level `l`.
+    pub level: usize,
+    /// Bin index `j` in the level.
+    pub index: usize,
+    /// First snapshot of the bin.
+    pub start: usize,
+    /// Snapshots in the bin.
+    pub len: usize,
+    /// Retained SVD rank.
+    pub rank: usize,
+    /// All DMD eigenvalues of the bin.
+    pub eigenvalues: Vec<c64>,
+    /// Indices into `eigenvalues` of the slow modes.
+    pub slow: Vec<usize>,
+    /// Amplitudes of the slow modes (same order as `slow`).
+    pub slow_amplitudes: Vec<c64>,
+    /// The slow modes as columns (`(d+1) × slow.len()`), when requested.
+    pub slow_modes: Option<Mat<c64>>,
+}
+
+impl BinSummary {
+    /// The slow eigenvalues.
+    pub fn slow_eigenvalues(&self) -> Vec<c64> {
+        self.slow.iter().map(|&k| self.eigenvalues[k]).collect()
+    }
+}
+
+/// The result of a time-delay mrDMD.
+#[derive(Debug, Clone)]
+pub struct Decomposition {
+    /// Name of the engine that produced it.
+    pub engine: &'static str,
+    /// Delay `d`.
+    pub delay: usize,
+    /// Number of snapshots `n − d`.
+    pub n_snapshots: usize,
+    /// Effective deepest level.
+    pub max_level: usize,
+    /// The requested `max_level`, when it was lowered to PyDMD's cap.
+    pub clamped_from: Option<usize>,
+    /// Fitted bins, per level.
+    pub levels: Vec<Vec<BinSummary>>,
+    /// `(i, r_i)` for every requested snapshot.
+    pub residuals: Vec<(usize, Vec<f64>)>,
+    /// `(i, [p_i^0, p_i^1, …])` for every requested snapshot, when requested.
+    pub components: Vec<(usize, Vec<Vec<f64>>)>,
+}
+
+impl Decomposition {
+    /// The residual of snapshot `i`, if it was requested.
+    pub fn residual(&self, i: usize) -> Option<&[f64]> {
+        self.residuals
+            .iter()
+            .find(|(k, _)| *k == i)
+            .map(|(_, r)| r.as_slice())
+    }
+}
+
+/// A time-delay mrDMD engine.
+pub trait TimeDelayMrdmd: Send + Sync {
+    /// A short name for reports.
+    fn name(&self) -> &'static str;
+    /// Runs the mrDMD of the delay-`delay` Hankel embedding of `signal`.
+    fn decompose(
+        &self,
+        signal: &[f64],
+        delay: usize,
+        options: &MrdmdOptions,
+        request: &Request,
+    ) -> Result<Decomposition>;
+}
+
+/// Checks signal, delay and requested snapshots; returns `(rows, n_snapshots)`.
+pub fn validate(signal: &[f64], delay: usize, request: &Request) -> Result<(usize, usize)> {
+    check_signal(signal)?;
+    let (rows, cols) = embedding_shape(signal.len(), delay)?;
+    if let Some(&i) = request.snapshots.iter().find(|&&i| i >= cols) {
+        return Err(Error::InvalidParameter(format!(
+            "snapshot {i} requested, but the embedding has only {cols} snapshots"
+        )));
+    }
+    Ok((rows, cols))
+}
+
+/// The reference engine: a materialised Hankel matrix and [`Mrdmd`].
+///
+/// Memory `8 (d+1)(n−d)` bytes for the matrix plus one working copy; time
+/// dominated by one thin SVD per fitted bin.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DenseEngine;
+
+impl TimeDelayMrdmd for DenseEngine {
+    fn name(&self) -> &'static str {
+        "dense"
+    }
+
+    fn decompose(
+        &self,
+        signal: &[f64],
+        delay: usize,
+        options: &MrdmdOptions,
+        request: &Request,
+    ) -> Result<Decomposition> {
+        let (_, n_snapshots) = validate(signal, delay, request)?;
+        let data = hankel(signal, delay)?;
+        let fit = if request.all_bins {
+            Mrdmd::fit(data.as_ref(), options)?
+        } else {
+            Mrdmd::fit_for_columns(data.as_ref(), options, &request.snapshots)?
+        };
+        let levels = fit
+            .levels()
+            .iter()
+            .map(|bins| {
+                bins.iter()
+                    .map(|b| BinSummary {
+                        level: b.level,
+                        index: b.index,
+                        start: b.start,
+                        len: b.len,
+                        rank: b.dmd.rank(),
+                        eigenvalues: b.dmd.eigenvalues().to_vec(),
+                        slow: b.slow.clone(),
+                        slow_amplitudes: b.slow.iter().map(|&k| b.dmd.amplitudes()[k]).collect(),
+                        slow_modes: request.modes.then(|| {
+                            let modes = b.dmd.modes();
+                            Mat::from_fn(modes.nrows(), b.slow.len(), |r, c| modes[(r, b.slow[c])])
+                        }),
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut residuals = Vec::new();
+        let mut components = Vec::new();
+        for &i in &request.snapshots {
+            residuals.push((i, fit.residual_column(data.as_ref(), i)?));
+            if request.components {
+                let per_level = (0..=fit.max_level())
+                    .map(|l| fit.level_component(l, i))
+                    .collect::<Result<Vec<_>>>()?;
+                components.push((i, per_level));
+            }
+        }
+        Ok(Decomposition {
+            engine: self.name(),
+            delay,
+            n_snapshots,
+            max_level: fit.max_level(),
+            clamped_from: fit.clamped_from(),
+            levels,
+            residuals,
+            components,
+        })
+    }
+}
