@@ -6,3 +6,8 @@
 //! pipeline, file I/O, figures and the command-line tool.
 
 pub mod commands;
+pub mod engines;
+pub mod pipeline;
+pub mod io;
+pub mod plot;
+pub mod progress;

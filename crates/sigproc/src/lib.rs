@@ -1,3 +1,27 @@
 //! Signal processing for gearscope: the Hilbert transform, spectra,
-//! time-synchronous averaging and empirical mode decomposition.
+//! time-synchronous averaging and empirical mode decomposition
+//! (paper section 4.1, "Benchmark methods"; reference semantics in
+//! `shared/BASELINES.md`).
+//!
+//! Every function validates its input (empty, NaN/Inf, out-of-range
+//! parameters) and returns [`Error`] instead of panicking.
 #![deny(missing_docs)]
+
+pub mod emd;
+pub mod error;
+pub mod hilbert;
+mod numeric;
+pub mod spectrum;
+pub mod spline;
+pub mod tsa;
+
+pub use emd::{emd, Decomposition, EmdConfig};
+pub use error::Error;
+pub use hilbert::{
+    analytic_signal, hilbert_features, instantaneous_amplitude, instantaneous_frequency,
+    instantaneous_phase, squared_amplitude, unwrap_phase, HilbertFeatures, HilbertTransform,
+};
+pub use spectrum::{
+    amplitude_spectrum, mark_harmonics, welch_psd, FrequencyUnit, Harmonic, Spectrum,
+};
+pub use tsa::{difference_signal, tach_pulses, tsa, tsa_residual, Period, Tsa};

@@ -3,5 +3,6 @@
 A pure-Python API over the private native module ``gearscope._core``.
 """
 from gearscope import _core  # noqa: F401
+from gearscope import sigproc  # noqa: F401  (sigproc helper)
 
 __all__ = []

@@ -1,0 +1,173 @@
+"""gearscope's DMD / mrDMD against PyDMD (the oracle the paper used).
+
+Tolerances: r_0 relative L2 difference < 1e-8 and eigenvalue sets matched
+within 1e-8 (issue #2). Both sides run the same algorithm in float64 with
+LAPACK-quality SVD/eigen solvers (numpy's LAPACK vs faer); the differences are
+rounding, amplified by the conditioning of the eigenvectors, and stay orders of
+magnitude below 1e-8 on these inputs. Eigenvalues are compared as sets
+(optimal matching by sorting on the complex plane, then nearest neighbour),
+because solver order differs.
+"""
+import warnings
+
+import numpy as np
+import pytest
+from pydmd import DMD, MrDMD
+
+from conftest import rel_l2
+
+warnings.filterwarnings("ignore")
+
+
+def hankel(y, d):
+    n = len(y)
+    return np.array([y[i : i + d + 1] for i in range(n - d)]).T.copy()
+
+
+def damped_sinusoids(n=600, seed=1):
+    """A multi-scale sum of damped/undamped sinusoids plus small noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n)
+    y = (
+        np.exp(-t / 3000) * np.sin(2 * np.pi * t / 500)
+        + 0.5 * np.exp(-t / 800) * np.sin(2 * np.pi * t / 37 + 0.3)
+        + 0.2 * np.sin(2 * np.pi * t / 9.3)
+        + 1e-3 * rng.standard_normal(n)
+    )
+    return y
+
+
+def chirp_noise(n=900, seed=2):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / n
+    return np.sin(2 * np.pi * (5 * t + 40 * t**2)) + 0.05 * rng.standard_normal(n)
+
+
+def gear_like(n=3000, seed=3):
+    """Mesh tone (period 837.76 samples) with harmonics, an impulse train, noise."""
+    rng = np.random.default_rng(seed)
+    k = np.arange(n)
+    w = 2 * np.pi / 837.758
+    y = sum(a * np.cos(j * w * k + p) for j, a, p in [(1, 1.0, 0.1), (2, 0.4, 0.7), (3, 0.2, 1.9)])
+    for c in range(150, n, 1117):
+        y[c : c + 20] += 0.3 * np.exp(-np.arange(20) / 4.0) * np.cos(1.9 * np.arange(20))
+    return y + 0.02 * rng.standard_normal(n)
+
+
+def match_eigs(a, b):
+    """Max distance after greedy nearest-neighbour matching of two sets."""
+    a = list(np.asarray(a))
+    b = list(np.asarray(b))
+    assert len(a) == len(b), (len(a), len(b))
+    worst = 0.0
+    for z in sorted(a, key=lambda z: (-abs(z), z.real, z.imag)):
+        j = int(np.argmin([abs(z - w) for w in b]))
+        worst = max(worst, abs(z - b[j]))
+        b.pop(j)
+    return worst
+
+
+def pydmd_mrdmd(X, svd_rank, max_level, max_cycles=1, exact=False):
+    m = MrDMD(DMD(svd_rank=svd_rank, exact=exact), max_level=max_level, max_cycles=max_cycles)
+    m.fit(X)
+    return m
+
+
+_FITS = {}
+
+
+def cached_pydmd(factory, delay, max_level, svd_rank, exact=False):
+    """PyDMD fits are the slow part of this suite: fit each case once."""
+    key = (factory.__name__, delay, max_level, svd_rank, exact)
+    if key not in _FITS:
+        y = factory()
+        X = hankel(y, delay)
+        _FITS[key] = (y, X, pydmd_mrdmd(X, svd_rank, max_level, exact=exact))
+    return _FITS[key]
+
+
+def pydmd_residual0(m, X):
+    rec = np.zeros(X.shape[0], dtype=complex)
+    for level in range(m.max_level + 1):
+        rec += m.partial_reconstructed_data(level)[:, 0]
+    return X[:, 0] - rec.real
+
+
+CASES = [
+    # (name, signal factory, delay, max_level, svd_rank)
+    ("damped", damped_sinusoids, 400, 0, 0),
+    ("damped", damped_sinusoids, 400, 3, 0),
+    ("damped", damped_sinusoids, 450, 6, 0),
+    ("chirp", chirp_noise, 600, 0, 0),
+    ("chirp", chirp_noise, 600, 3, 0),
+    ("chirp", chirp_noise, 650, 6, 0),
+    ("gear", gear_like, 2000, 0, 0),
+    ("gear", gear_like, 2000, 3, 0),
+    ("gear", gear_like, 2000, 6, 0),
+    ("chirp-energy", chirp_noise, 600, 3, 0.99),
+    ("gear-fixed", gear_like, 2000, 3, 12),
+    ("damped-full", damped_sinusoids, 560, 3, -1),
+]
+
+
+# exact modes: every input kind and rank rule, at the smaller sizes
+EXACT_CASES = [c for c in CASES if c[0] != "gear" or c[3] == 3]
+
+PARAMS = [(*c, False) for c in CASES] + [(*c, True) for c in EXACT_CASES]
+
+
+@pytest.mark.parametrize("name,factory,delay,max_level,svd_rank,exact", PARAMS)
+def test_mrdmd_matches_pydmd(gs, name, factory, delay, max_level, svd_rank, exact):
+    y, X, ref = cached_pydmd(factory, delay, max_level, svd_rank, exact)
+    ours = gs._core.mrdmd(X, svd_rank=float(svd_rank), max_level=max_level, max_cycles=1.0, exact=exact)
+    assert ours["max_level"] == ref.max_level
+    for level in range(ref.max_level + 1):
+        leaves = list(ref.dmd_tree.index_leaves(level))
+        assert len(ours["levels"][level]) == len(leaves)
+        for leaf, b in zip(leaves, ours["levels"][level]):
+            d = ref.dmd_tree[level, leaf]
+            assert b["rank"] == d.operator.as_numpy_array.shape[0], (level, leaf)
+            assert len(b["slow_eigs"]) == len(d.eigs), (level, leaf)
+            if len(d.eigs):
+                assert match_eigs(b["slow_eigs"], d.eigs) < 1e-8, (level, leaf)
+    r0_ref = pydmd_residual0(ref, X)
+    r0 = X[:, 0] - ours["reconstruction"][:, 0]
+    assert rel_l2(r0, r0_ref) < 1e-8
+    # the whole slow reconstruction, not just column 0
+    assert rel_l2(ours["reconstruction"], ref.reconstructed_data.real) < 1e-8
+
+
+@pytest.mark.parametrize("name,factory,delay,max_level,svd_rank", CASES[:9])
+def test_time_delay_pipeline_matches_pydmd(gs, name, factory, delay, max_level, svd_rank):
+    """The Hankel-embedding entry point (first bins only) gives PyDMD's r_0."""
+    y, X, ref = cached_pydmd(factory, delay, max_level, svd_rank)
+    out = gs._core.time_delay_mrdmd(y, delay, svd_rank=float(svd_rank), max_level=max_level)
+    assert rel_l2(out["residuals"][0], pydmd_residual0(ref, X)) < 1e-8
+    for level in range(ref.max_level + 1):
+        first = out["levels"][level][0]
+        d = ref.dmd_tree[level, 0]
+        assert len(first["slow_eigs"]) == len(d.eigs)
+
+
+def test_full_dmd_eigenvalues_and_reconstruction(gs):
+    """Single DMD: all eigenvalues, amplitudes' reconstruction, singular values."""
+    y = damped_sinusoids(400)
+    X = hankel(y, 200)
+    for exact in (False, True):
+        ref = DMD(svd_rank=0, exact=exact).fit(X)
+        ours = gs._core.dmd(X, svd_rank=0.0, exact=exact)
+        assert ours["rank"] == len(ref.eigs)
+        assert match_eigs(ours["eigs"], ref.eigs) < 1e-10
+        assert rel_l2(ours["reconstruction"], ref.reconstructed_data.real) < 1e-9
+        s_ref = np.linalg.svd(X[:, :-1], compute_uv=False)
+        assert rel_l2(ours["singular_values"], s_ref) < 1e-12
+
+
+def test_max_level_clamped_like_pydmd(gs):
+    y = chirp_noise(300)
+    X = hankel(y, 260)  # 41 snapshots: cap int(log2(41/4)) + 1 = 4
+    ref = pydmd_mrdmd(X, 0, 9)
+    ours = gs._core.mrdmd(X, max_level=9)
+    assert ours["max_level"] == ref.max_level == 4
+    assert ours["clamped_from"] == 9
+    assert rel_l2(ours["reconstruction"], ref.reconstructed_data.real) < 1e-8
