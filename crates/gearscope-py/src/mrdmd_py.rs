@@ -21,7 +21,10 @@ fn to_faer(x: &PyReadonlyArray2<'_, f64>) -> faer::Mat<f64> {
     faer::Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[[i, j]])
 }
 
-fn mat_to_py<'py, T: numpy::Element + Copy>(py: Python<'py>, m: faer::MatRef<'_, T>) -> Bound<'py, PyArray2<T>> {
+fn mat_to_py<'py, T: numpy::Element + Copy>(
+    py: Python<'py>,
+    m: faer::MatRef<'_, T>,
+) -> Bound<'py, PyArray2<T>> {
     Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]).into_pyarray(py)
 }
 
@@ -51,7 +54,12 @@ fn engine_of(name: &str) -> PyResult<Box<dyn TimeDelayMrdmd>> {
 /// `rank` and `reconstruction` (real part).
 #[pyfunction]
 #[pyo3(signature = (x, svd_rank=0.0, exact=false))]
-fn dmd<'py>(py: Python<'py>, x: PyReadonlyArray2<'py, f64>, svd_rank: f64, exact: bool) -> PyResult<Bound<'py, PyDict>> {
+fn dmd<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray2<'py, f64>,
+    svd_rank: f64,
+    exact: bool,
+) -> PyResult<Bound<'py, PyDict>> {
     let data = to_faer(&x);
     let opts = DmdOptions {
         rank: rank_of(svd_rank)?,
@@ -63,7 +71,10 @@ fn dmd<'py>(py: Python<'py>, x: PyReadonlyArray2<'py, f64>, svd_rank: f64, exact
     d.set_item("eigs", fit.eigenvalues().to_vec().into_pyarray(py))?;
     d.set_item("modes", mat_to_py(py, fit.modes()))?;
     d.set_item("amplitudes", fit.amplitudes().to_vec().into_pyarray(py))?;
-    d.set_item("singular_values", fit.singular_values().to_vec().into_pyarray(py))?;
+    d.set_item(
+        "singular_values",
+        fit.singular_values().to_vec().into_pyarray(py),
+    )?;
     d.set_item("rank", fit.rank())?;
     d.set_item("reconstruction", mat_to_py(py, rec.as_ref()))?;
     Ok(d)
@@ -78,7 +89,10 @@ fn bin_dict<'py>(py: Python<'py>, b: &mrdmd::BinSummary) -> PyResult<Bound<'py, 
     d.set_item("rank", b.rank)?;
     d.set_item("eigs", b.eigenvalues.clone().into_pyarray(py))?;
     d.set_item("slow_eigs", b.slow_eigenvalues().into_pyarray(py))?;
-    d.set_item("slow_amplitudes", b.slow_amplitudes.clone().into_pyarray(py))?;
+    d.set_item(
+        "slow_amplitudes",
+        b.slow_amplitudes.clone().into_pyarray(py),
+    )?;
     if let Some(m) = &b.slow_modes {
         d.set_item("slow_modes", mat_to_py(py, m.as_ref()))?;
     }
@@ -255,7 +269,10 @@ fn detect<'py>(
     d.set_item("delay", det.delay)?;
     d.set_item("residual", det.residual.clone().into_pyarray(py))?;
     d.set_item("amplitude", det.amplitude.clone().into_pyarray(py))?;
-    d.set_item("squared_amplitude", det.squared_amplitude.clone().into_pyarray(py))?;
+    d.set_item(
+        "squared_amplitude",
+        det.squared_amplitude.clone().into_pyarray(py),
+    )?;
     d.set_item("phase", det.phase.clone().into_pyarray(py))?;
     d.set_item("frequency", det.frequency.clone().into_pyarray(py))?;
     d.set_item("decomposition", decomposition_dict(py, &det.decomposition)?)?;

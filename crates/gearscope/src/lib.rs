@@ -7,7 +7,7 @@
 
 pub mod commands;
 pub mod engines;
-pub mod pipeline;
 pub mod io;
+pub mod pipeline;
 pub mod plot;
 pub mod progress;

@@ -118,7 +118,11 @@ pub struct Detection {
 }
 
 /// Runs Algorithm 2 on `signal` with `engine`.
-pub fn detect(signal: &[f64], options: &DetectOptions, engine: &dyn TimeDelayMrdmd) -> Result<Detection, Error> {
+pub fn detect(
+    signal: &[f64],
+    options: &DetectOptions,
+    engine: &dyn TimeDelayMrdmd,
+) -> Result<Detection, Error> {
     if !(options.dt > 0.0 && options.dt.is_finite()) {
         return Err(Error::Invalid(format!(
             "the sampling interval must be a positive number, got {}",
@@ -176,7 +180,9 @@ mod tests {
         // one slow tone plus two short impulses: the tone is removed, the
         // impulses stay in r_0 and dominate its envelope
         let n = 1200;
-        let mut y: Vec<f64> = (0..n).map(|k| (2.0 * std::f64::consts::PI * k as f64 / 400.0).sin()).collect();
+        let mut y: Vec<f64> = (0..n)
+            .map(|k| (2.0 * std::f64::consts::PI * k as f64 / 400.0).sin())
+            .collect();
         for c in [300usize, 700] {
             for k in 0..5 {
                 y[c + k] += 0.5 * (k as f64 * 1.3).cos();
@@ -197,15 +203,34 @@ mod tests {
             .max_by(|a, b| a.1.total_cmp(b.1))
             .unwrap()
             .0;
-        assert!((295..=310).contains(&peak) || (695..=710).contains(&peak), "peak at {peak}");
+        assert!(
+            (295..=310).contains(&peak) || (695..=710).contains(&peak),
+            "peak at {peak}"
+        );
     }
 
     #[test]
     fn bad_parameters_are_errors() {
         let y = vec![1.0; 100];
-        let e = detect(&y, &DetectOptions { delay: Some(99), ..Default::default() }, &DenseEngine).unwrap_err();
+        let e = detect(
+            &y,
+            &DetectOptions {
+                delay: Some(99),
+                ..Default::default()
+            },
+            &DenseEngine,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("delay 99"), "{e}");
-        let e = detect(&y, &DetectOptions { dt: 0.0, ..Default::default() }, &DenseEngine).unwrap_err();
+        let e = detect(
+            &y,
+            &DetectOptions {
+                dt: 0.0,
+                ..Default::default()
+            },
+            &DenseEngine,
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("sampling interval"), "{e}");
     }
 }

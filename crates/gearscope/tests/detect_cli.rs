@@ -8,7 +8,10 @@ fn bin() -> PathBuf {
 }
 
 fn run(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(bin()).args(args).output().expect("run gearscope");
+    let out = Command::new(bin())
+        .args(args)
+        .output()
+        .expect("run gearscope");
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -51,12 +54,21 @@ fn writes_residual_amplitude_summary_and_figures() {
         out.to_str().unwrap(),
     ]);
     assert!(ok, "{err}");
-    for f in ["residual.npy", "amplitude.npy", "summary.json", "residual.png", "residual.svg", "amplitude.png", "amplitude.svg"] {
+    for f in [
+        "residual.npy",
+        "amplitude.npy",
+        "summary.json",
+        "residual.png",
+        "residual.svg",
+        "amplitude.png",
+        "amplitude.svg",
+    ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     let residual = gearscope::io::read_signal(out.join("residual.npy"), None).unwrap();
     assert_eq!(residual.values.len(), 701);
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["snapshots"], 300);
     assert_eq!(summary["snapshot_length"], 701);
     assert_eq!(summary["parameters"]["delay"], 700);
@@ -67,7 +79,10 @@ fn writes_residual_amplitude_summary_and_figures() {
     assert_eq!(summary["residual"]["x_axis"], "degrees (angle_deg column)");
     assert_eq!(summary["input"]["column"], "acc");
     let svg = std::fs::read_to_string(out.join("amplitude.svg")).unwrap();
-    assert!(svg.contains("angle of the damaged gear"), "degree axis label missing");
+    assert!(
+        svg.contains("angle of the damaged gear"),
+        "degree axis label missing"
+    );
 }
 
 #[test]
@@ -75,10 +90,23 @@ fn clamped_max_level_is_reported() {
     let dir = tempfile::tempdir().unwrap();
     let input = write_signal(dir.path(), 400, None);
     let out = dir.path().join("out");
-    let (ok, _, err) = run(&["detect", input.to_str().unwrap(), "--delay", "360", "--max-level", "11", "--out", out.to_str().unwrap()]);
+    let (ok, _, err) = run(&[
+        "detect",
+        input.to_str().unwrap(),
+        "--delay",
+        "360",
+        "--max-level",
+        "11",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(ok, "{err}");
-    assert!(err.contains("warning: max_level 11 is too deep for 40 snapshots; lowered to 4"), "{err}");
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(
+        err.contains("warning: max_level 11 is too deep for 40 snapshots; lowered to 4"),
+        "{err}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["parameters"]["max_level"], 4);
     assert_eq!(summary["warnings"].as_array().unwrap().len(), 1);
 }
@@ -101,7 +129,10 @@ fn bad_input_gets_one_clear_sentence() {
     let out = out.to_str().unwrap();
 
     let e = fails(&["detect", d.join("nope.csv").to_str().unwrap(), "--out", out]);
-    assert!(e.starts_with("error: ") && e.contains("nope.csv") && e.contains("not"), "{e}");
+    assert!(
+        e.starts_with("error: ") && e.contains("nope.csv") && e.contains("not"),
+        "{e}"
+    );
 
     let good = write_signal(d, 500, None);
     let g = good.to_str().unwrap();
@@ -114,7 +145,16 @@ fn bad_input_gets_one_clear_sentence() {
     assert!(e.contains("delay 499"), "{e}");
 
     // 3 snapshots cannot be split into 2 bins of >= 2
-    let e = fails(&["detect", g, "--delay", "497", "--max-level", "1", "--out", out]);
+    let e = fails(&[
+        "detect",
+        g,
+        "--delay",
+        "497",
+        "--max-level",
+        "1",
+        "--out",
+        out,
+    ]);
     assert!(e.contains("too few"), "{e}");
 
     let e = fails(&["detect", g, "--svd-rank", "1.5", "--out", out]);
@@ -143,6 +183,15 @@ fn bad_input_gets_one_clear_sentence() {
     // output path is a file
     let file_out = d.join("file");
     std::fs::write(&file_out, "x").unwrap();
-    let e = fails(&["detect", g, "--delay", "400", "--max-level", "2", "--out", file_out.to_str().unwrap()]);
+    let e = fails(&[
+        "detect",
+        g,
+        "--delay",
+        "400",
+        "--max-level",
+        "2",
+        "--out",
+        file_out.to_str().unwrap(),
+    ]);
     assert!(e.contains("file"), "{e}");
 }

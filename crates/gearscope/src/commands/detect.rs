@@ -12,11 +12,11 @@ use anyhow::{bail, Context};
 use clap::Args;
 use serde_json::json;
 
+use crate::engines;
 use crate::io::{self, ColumnSel};
 use crate::pipeline::{self, DetectOptions, Detection};
 use crate::plot::{Figure, Panel, XUnit};
 use crate::progress::Progress;
-use crate::engines;
 use mrdmd::{ModeKind, Rank};
 
 /// Arguments of `gearscope detect`.
@@ -73,7 +73,10 @@ pub struct DetectArgs {
 pub fn run(args: DetectArgs) -> anyhow::Result<()> {
     let mut progress = Progress::new();
     progress.stage("reading input");
-    let column = args.column.as_deref().map(|c| c.parse::<ColumnSel>().unwrap_or_else(|e| match e {}));
+    let column = args
+        .column
+        .as_deref()
+        .map(|c| c.parse::<ColumnSel>().unwrap_or_else(|e| match e {}));
     let signal = io::read_signal(&args.input, column.as_ref())?;
     let rank = Rank::parse(&args.svd_rank)?;
     if let Some(fs) = args.fs {
@@ -92,12 +95,23 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
         }
     }
     let engine = engines::by_name(&args.engine).with_context(|| {
-        format!("unknown engine {:?}; known engines: {}", args.engine, engines::NAMES.join(", "))
+        format!(
+            "unknown engine {:?}; known engines: {}",
+            args.engine,
+            engines::NAMES.join(", ")
+        )
     })?;
     let (dt, dt_source) = match (args.dt, args.fs, signal.sample_interval()) {
         (Some(dt), _, _) => (Some(dt), "--dt"),
         (None, Some(fs), _) => (Some(1.0 / fs), "--fs"),
-        (None, None, Some(dt)) => (Some(dt), if signal.sample_rate.is_some() { "wav sample rate" } else { "t column" }),
+        (None, None, Some(dt)) => (
+            Some(dt),
+            if signal.sample_rate.is_some() {
+                "wav sample rate"
+            } else {
+                "t column"
+            },
+        ),
         _ => (None, "none (per sample)"),
     };
     let n = signal.len();
@@ -122,14 +136,22 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
         max_level: args.max_level,
         max_cycles: args.max_cycles,
         rank,
-        modes: if args.exact { ModeKind::Exact } else { ModeKind::Projected },
+        modes: if args.exact {
+            ModeKind::Exact
+        } else {
+            ModeKind::Projected
+        },
         snapshot: args.snapshot,
         dt: dt.unwrap_or(1.0),
         components: false,
     };
     io::ensure_out_dir(&args.out)?;
 
-    progress.stage(format!("mrDMD ({} engine, max_level {})", engine.name(), args.max_level));
+    progress.stage(format!(
+        "mrDMD ({} engine, max_level {})",
+        engine.name(),
+        args.max_level
+    ));
     let det = pipeline::detect(&signal.values, &options, engine.as_ref())?;
 
     progress.stage("writing outputs");
@@ -142,13 +164,28 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
         for (stem, panel) in figures(&det, &axis) {
             let fig = Figure::new().panel(panel);
             for p in fig.save(&args.out, stem)? {
-                outputs.push(p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default());
+                outputs.push(
+                    p.file_name()
+                        .map(|f| f.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
+                );
             }
         }
     }
     outputs.push("summary.json".into());
     let timings = progress.finish();
-    let summary = summary_json(&args, &signal, &det, &options, engine.name(), dt, dt_source, &axis, &outputs, &timings);
+    let summary = summary_json(
+        &args,
+        &signal,
+        &det,
+        &options,
+        engine.name(),
+        dt,
+        dt_source,
+        &axis,
+        &outputs,
+        &timings,
+    );
     io::write_json(args.out.join("summary.json"), &summary)?;
     if let Some(from) = det.decomposition.clamped_from {
         eprintln!(
@@ -173,7 +210,12 @@ struct Axis {
     name: &'static str,
 }
 
-fn x_axis(signal: &io::Signal, det: &Detection, dt: Option<f64>, deg_per_sample: Option<f64>) -> Axis {
+fn x_axis(
+    signal: &io::Signal,
+    det: &Detection,
+    dt: Option<f64>,
+    deg_per_sample: Option<f64>,
+) -> Axis {
     let (i0, len) = (det.snapshot, det.residual.len());
     if let Some(angle) = &signal.angle_deg {
         return Axis {
@@ -212,10 +254,13 @@ fn figures(det: &Detection, axis: &Axis) -> Vec<(&'static str, Panel)> {
     vec![
         (
             "residual",
-            Panel::new(format!("mrDMD residual r_{i} (max_level {})", det.decomposition.max_level))
-                .x_unit(axis.unit.clone())
-                .y_label(format!("r_{i}"))
-                .line(axis.x.clone(), det.residual.clone(), format!("r_{i}")),
+            Panel::new(format!(
+                "mrDMD residual r_{i} (max_level {})",
+                det.decomposition.max_level
+            ))
+            .x_unit(axis.unit.clone())
+            .y_label(format!("r_{i}"))
+            .line(axis.x.clone(), det.residual.clone(), format!("r_{i}")),
         ),
         (
             "amplitude",
@@ -260,11 +305,14 @@ fn summary_json(
             })
         })
         .collect();
-    let (imax, amax) = det
-        .amplitude
-        .iter()
-        .enumerate()
-        .fold((0, f64::NEG_INFINITY), |acc, (k, &a)| if a > acc.1 { (k, a) } else { acc });
+    let (imax, amax) =
+        det.amplitude
+            .iter()
+            .enumerate()
+            .fold(
+                (0, f64::NEG_INFINITY),
+                |acc, (k, &a)| if a > acc.1 { (k, a) } else { acc },
+            );
     let rms = (det.residual.iter().map(|v| v * v).sum::<f64>() / det.residual.len() as f64).sqrt();
     let mut warnings = Vec::new();
     if let Some(from) = dec.clamped_from {
