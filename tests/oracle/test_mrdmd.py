@@ -171,3 +171,14 @@ def test_max_level_clamped_like_pydmd(gs):
     assert ours["max_level"] == ref.max_level == 4
     assert ours["clamped_from"] == 9
     assert rel_l2(ours["reconstruction"], ref.reconstructed_data.real) < 1e-8
+
+
+@pytest.mark.parametrize("name,factory,delay,max_level,svd_rank", CASES[:9] + CASES[9:11])
+def test_hankel_engine_matches_pydmd(gs, name, factory, delay, max_level, svd_rank):
+    """The structure-exploiting engine against PyDMD directly (issue #5 asks
+    1e-6 against the dense engine; it is far closer)."""
+    y, X, ref = cached_pydmd(factory, delay, max_level, svd_rank)
+    out = gs._core.time_delay_mrdmd(y, delay, svd_rank=float(svd_rank), max_level=max_level, engine="hankel")
+    assert rel_l2(out["residuals"][0], pydmd_residual0(ref, X)) < 1e-6
+    for level in range(ref.max_level + 1):
+        assert len(out["levels"][level][0]["slow_eigs"]) == len(ref.dmd_tree[level, 0].eigs)

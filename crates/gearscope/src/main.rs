@@ -19,6 +19,8 @@ enum Command {
     Detect(commands::detect::DetectArgs),
     /// Run a classical baseline method (FFT, TSA or EMD) on a vibration signal.
     Baseline(commands::baseline::BaselineArgs),
+    /// Time the mrDMD engines (and PyDMD) at three sizes and print a table.
+    Bench(commands::bench::BenchArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -26,6 +28,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(args) => commands::simulate::run(args),
         Command::Detect(args) => commands::detect::run(args),
         Command::Baseline(args) => commands::baseline::run(args),
+        Command::Bench(args) => commands::bench::run(args),
     }
 }
 

@@ -15,6 +15,7 @@ pub mod dmd;
 pub mod engine;
 pub mod error;
 pub mod hankel;
+pub mod hankel_engine;
 pub mod mrdmd;
 pub mod rank;
 
@@ -22,6 +23,7 @@ pub use dmd::{Dmd, DmdOptions, ModeKind};
 pub use engine::{BinSummary, Decomposition, DenseEngine, Request, TimeDelayMrdmd};
 pub use error::{Error, Result};
 pub use hankel::hankel;
+pub use hankel_engine::{HankelEngine, HankelMode, HankelOptions};
 pub use mrdmd::{Bin, Mrdmd, MrdmdOptions};
 pub use rank::Rank;
 

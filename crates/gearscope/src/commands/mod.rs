@@ -2,5 +2,6 @@
 //! Each module owns its clap `Args` struct and a `run` function.
 
 pub mod baseline;
+pub mod bench;
 pub mod detect;
 pub mod simulate;

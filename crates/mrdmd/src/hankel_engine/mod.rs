@@ -1,0 +1,882 @@
+//! A structure-exploiting mrDMD engine for time-delay embeddings
+//! (project issue #5; paper sections 3.2–3.4; DESIGN.md §2 and §6).
+//!
+//! The snapshot matrix of a delay-`d` embedding is the Hankel matrix
+//! `H[r, i] = y[r + i]` of one signal (`(d+1) × N`, `N = n − d`), so nothing
+//! of size `d × N` is ever formed:
+//!
+//! - **Data of a level in snapshot space.** The level-`l` data are
+//!   `W_l = H M_l` with `M_0 = I`. A bin's slow-mode reconstruction is
+//!   `W_l[:, C] F T` (`C` the bin's `X` columns for projected modes, its `Ȳ`
+//!   columns for exact ones; `F = V Σ⁻¹ [Re(W_s B_s), −Im(W_s B_s)]`,
+//!   `T = [Re λ_s^j; Im λ_s^j]`), so `M_{l+1} = M_l − M_l[:, C] F T`. We keep
+//!   `M_l = I − Σ_c E_c Q_cᵀ` with `E_c` supported on its bin's `C` and
+//!   `Q_c` on a contiguous range of columns, updated in place.
+//! - **Gram matrices from the signal.** For a bin `[s, s+L)`:
+//!   `Gᵦ = M_bᵀ HᵀH M_b = G_H − R Qᵀ − Q Rᵀ + Q (EᵀR) Qᵀ` where `G_H` is the
+//!   Gram block of the plain Hankel matrix (lagged-product recurrence, see
+//!   [`ops`]) and `R = HᵀH E` (FFT). `XᵀX`, `XᵀȲ` and `ȲᵀȲ` are its
+//!   blocks `[0..L−1]²`, `[0..L−1]×[1..L]`, `[1..L]²`.
+//! - **SVD from the Gram.** `XᵀX = V Σ² Vᵀ` ([`symeig`]: every eigenvalue
+//!   for the rank rule, eigenvectors of the top `r` only),
+//!   `Ã = Σ⁻¹ Vᵀ (XᵀȲ) V Σ⁻¹`, `Ã W = W Λ` (the dense engine's eigensolver
+//!   and normalisation).
+//! - **Amplitudes** `b = lstsq(Φ, x₀)` with `Φ = B W`, `B = X V Σ⁻¹`
+//!   (projected) or `Ȳ V Σ⁻¹` (exact): from `BᵀB = P diag(μ) Pᵀ`,
+//!   `Φ = Q Ψ` with `Q` orthonormal and `Ψ = diag(√μ) Pᵀ W`, so
+//!   `b = Ψ⁺ diag(μ^{-½}) Pᵀ Bᵀx₀` with numpy's cut-off
+//!   `ε · max(d+1, r) · s_max` on the singular values of `Ψ` (those of `Φ`).
+//! - **Outputs** are combinations of snapshot columns: `r_i = H(e_i − g_i)`,
+//!   one FFT correlation; per-level components and slow modes likewise.
+//!   Only the bins the requested snapshots depend on are fitted (for `r_0`
+//!   the first bin of each level), unless [`Request::all_bins`].
+//!
+//! # Accuracy
+//! A Gram matrix squares the condition number: an eigenvalue `σ²` of
+//! `XᵀX` carries an absolute error of about `ε‖X‖²`, so `σ_i` has relative
+//! error `≈ ε (σ_1/σ_i)²` instead of the SVD's `ε σ_1/σ_i`. Singular values
+//! below `√ε·σ_1 ≈ 1.5·10⁻⁸ σ_1` are not resolved at all (they come out as
+//! `O(√ε σ_1)`). Ranks therefore agree with the dense engine whenever the
+//! rank rule's decision does not depend on singular values below that level
+//! and no singular value lies within `ε (σ_1/σ_i)²` of the threshold: true for
+//! data with a noise floor above `√ε σ_1` (the integration tests), not for
+//! noise-free signals whose median singular value is at rounding level
+//! (there the dense engine's optimal hard threshold is itself rounding
+//! noise). Level-`l` Grams are differences `G_H − …`: their absolute error is
+//! `ε‖H‖²`, so the loss grows with the energy already removed as slow modes.
+//!
+//! # Memory
+//! One `L × L` Gram (the bin's) at a time, `N × (rank)` eigenvectors and
+//! `N × (2·slow)` correction factors: `8 N²` bytes at level 0 (538 MB at
+//! paper scale), never `8 (d+1) N`.
+
+pub(crate) mod krylov;
+pub(crate) mod ops;
+pub(crate) mod symeig;
+
+use faer::{c64, Mat, Side};
+use rayon::prelude::*;
+
+use crate::dmd::{eig_ln, eig_pow, eigen_unit};
+use crate::engine::{validate, BinSummary, Decomposition, Request, TimeDelayMrdmd};
+use crate::error::{Error, Result};
+use crate::mrdmd::{array_split, effective_max_level, MrdmdOptions};
+use crate::{ModeKind, Rank};
+
+use ops::HankelOps;
+
+/// How the rank rule and the top singular vectors are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[non_exhaustive]
+pub enum HankelMode {
+    /// Every eigenvalue of every bin's Gram (tridiagonalisation, `O(L³)`),
+    /// exactly the dense engine's rank rule.
+    #[default]
+    Exact,
+    /// Bins wider than [`FAST_MIN_COLUMNS`] form no Gram matrix: the top
+    /// eigenpairs come from block Krylov iteration on `v ↦ XᵀX v` (FFT
+    /// products), the optimal hard threshold's median singular value from
+    /// stochastic Lanczos quadrature of the deflated spectrum (an estimate),
+    /// the energy rule from `trace(XᵀX)` (exact up to the Krylov tolerance),
+    /// a fixed rank exactly. [`Rank::Full`](crate::Rank::Full), and ranks
+    /// above a quarter of the bin, use the exact path. Narrower bins use the
+    /// exact path too.
+    Fast,
+}
+
+/// Bins with more `X` columns than this use the Krylov path in
+/// [`HankelMode::Fast`].
+pub const FAST_MIN_COLUMNS: usize = 1024;
+
+/// Relative eigen-residual `‖Gv − θv‖ ≤ tol·θ` accepted by the fast mode.
+const FAST_TOL: f64 = 1e-9;
+
+/// Options of the [`HankelEngine`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct HankelOptions {
+    /// Exact or approximate rank rule.
+    pub mode: HankelMode,
+}
+
+/// The structure-exploiting time-delay mrDMD engine (see the module docs).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct HankelEngine {
+    /// Its options.
+    pub options: HankelOptions,
+}
+
+impl HankelEngine {
+    /// An engine with the given mode.
+    pub fn new(mode: HankelMode) -> HankelEngine {
+        HankelEngine {
+            options: HankelOptions { mode },
+        }
+    }
+}
+
+/// One factor pair of `M_l = I − Σ_c E_c Q_cᵀ`.
+struct Correction {
+    /// First row of `e`.
+    e_off: usize,
+    /// `E_c` on its support (`|C| × k_c`).
+    e: Mat<f64>,
+    /// First row of `q`.
+    q_off: usize,
+    /// `Q_c` on its support (contiguous, grows when later bins update it).
+    q: Mat<f64>,
+    /// `HᵀH E_c` (`N × k_c`).
+    r: Mat<f64>,
+}
+
+impl Correction {
+    fn k(&self) -> usize {
+        self.e.ncols()
+    }
+    fn q_range(&self) -> (usize, usize) {
+        (self.q_off, self.q_off + self.q.nrows())
+    }
+    fn overlaps(&self, s: usize, len: usize) -> bool {
+        let (a, b) = self.q_range();
+        a < s + len && s < b
+    }
+    /// `Q_c` rows `s..s+len` (zero outside its support).
+    fn q_rows(&self, s: usize, len: usize) -> Mat<f64> {
+        let (a, b) = self.q_range();
+        Mat::from_fn(len, self.k(), |i, c| {
+            let g = s + i;
+            if g >= a && g < b {
+                self.q[(g - a, c)]
+            } else {
+                0.0
+            }
+        })
+    }
+    /// `Q_c[s..s+len] -= upd` (extending the support to cover the rows).
+    fn sub_rows(&mut self, s: usize, upd: &Mat<f64>) {
+        let (a, b) = self.q_range();
+        let (na, nb) = (a.min(s), b.max(s + upd.nrows()));
+        if na != a || nb != b {
+            let old = std::mem::replace(&mut self.q, Mat::zeros(0, 0));
+            self.q = Mat::from_fn(nb - na, old.ncols(), |i, c| {
+                let g = na + i;
+                if g >= a && g < b {
+                    old[(g - a, c)]
+                } else {
+                    0.0
+                }
+            });
+            self.q_off = na;
+        }
+        for c in 0..upd.ncols() {
+            for i in 0..upd.nrows() {
+                self.q[(s + i - self.q_off, c)] -= upd[(i, c)];
+            }
+        }
+    }
+}
+
+/// A fitted bin in snapshot space.
+struct FittedBin {
+    summary: BinSummary,
+    /// `M_l[:, C] F` (`N × 2q`): the slow reconstruction at bin column `j` is
+    /// `H · recon · [Re λ^j; Im λ^j]`.
+    recon: Mat<f64>,
+    slow_eigs: Vec<c64>,
+    /// What the bin subtracts: `(F, T, first column of C)`.
+    update: Option<(Mat<f64>, Mat<f64>, usize)>,
+}
+
+impl FittedBin {
+    fn contains(&self, i: usize) -> bool {
+        i >= self.summary.start && i < self.summary.start + self.summary.len
+    }
+    /// `recon · [Re λ^j; Im λ^j]` for global column `i` (in the bin).
+    fn coefficients(&self, i: usize) -> Vec<f64> {
+        let j = i - self.summary.start;
+        let q = self.slow_eigs.len();
+        let mut out = vec![0.0; self.recon.nrows()];
+        for (c, &l) in self.slow_eigs.iter().enumerate() {
+            let p = eig_pow(l, j);
+            for (row, o) in out.iter_mut().enumerate() {
+                *o += self.recon[(row, c)] * p.re + self.recon[(row, q + c)] * p.im;
+            }
+        }
+        out
+    }
+}
+
+/// The data of one bin: `M_b = S_b − E Qᵀ` restricted to the bin.
+struct BinData {
+    /// Global first column and length of the bin.
+    s: usize,
+    len: usize,
+    /// Relevant corrections (indices).
+    rel: Vec<usize>,
+    /// Their `Q` rows on the bin (`len × k`).
+    qb: Mat<f64>,
+    /// Their `R` rows on the bin (`len × k`).
+    rb: Mat<f64>,
+    /// `Eᵀ HᵀH E` (`k × k`, symmetrised).
+    ete: Mat<f64>,
+}
+
+impl BinData {
+    fn new(corr: &[Correction], s: usize, len: usize) -> BinData {
+        let rel: Vec<usize> = (0..corr.len())
+            .filter(|&c| corr[c].overlaps(s, len))
+            .collect();
+        let k: usize = rel.iter().map(|&c| corr[c].k()).sum();
+        let mut qb = Mat::<f64>::zeros(len, k);
+        let mut rb = Mat::<f64>::zeros(len, k);
+        let mut ete = Mat::<f64>::zeros(k, k);
+        let mut offs = Vec::with_capacity(rel.len());
+        let mut o = 0;
+        for &c in &rel {
+            offs.push(o);
+            let cc = &corr[c];
+            let qr = cc.q_rows(s, len);
+            for j in 0..cc.k() {
+                for i in 0..len {
+                    qb[(i, o + j)] = qr[(i, j)];
+                    rb[(i, o + j)] = cc.r[(s + i, j)];
+                }
+            }
+            o += cc.k();
+        }
+        for (a, &ca) in rel.iter().enumerate() {
+            for (b, &cb) in rel.iter().enumerate() {
+                let (ea, rbm) = (&corr[ca], &corr[cb]);
+                for ja in 0..ea.k() {
+                    for jb in 0..rbm.k() {
+                        let mut acc = 0.0;
+                        for t in 0..ea.e.nrows() {
+                            acc += ea.e[(t, ja)] * rbm.r[(ea.e_off + t, jb)];
+                        }
+                        ete[(offs[a] + ja, offs[b] + jb)] = acc;
+                    }
+                }
+            }
+        }
+        let sym = Mat::from_fn(k, k, |i, j| 0.5 * (ete[(i, j)] + ete[(j, i)]));
+        BinData {
+            s,
+            len,
+            rel,
+            qb,
+            rb,
+            ete: sym,
+        }
+    }
+
+    /// The bin's Gram `M_bᵀ HᵀH M_b` (`len × len`).
+    fn gram(&self, ops: &HankelOps) -> Mat<f64> {
+        let mut g = ops.gram_block(self.s, self.len);
+        if self.qb.ncols() > 0 {
+            // Z = R − ½ Q (EᵀR);  G −= Z Qᵀ + Q Zᵀ
+            let z: Mat<f64> = &self.rb - (&self.qb * &self.ete) * 0.5;
+            let par = faer::get_global_parallelism();
+            faer::linalg::matmul::matmul(
+                g.as_mut(),
+                faer::Accum::Add,
+                &z,
+                self.qb.transpose(),
+                -1.0,
+                par,
+            );
+            faer::linalg::matmul::matmul(
+                g.as_mut(),
+                faer::Accum::Add,
+                &self.qb,
+                z.transpose(),
+                -1.0,
+                par,
+            );
+        }
+        g
+    }
+
+    /// `Y_aᵀ Y_b V` with `Y_c = H M_b[:, c .. c + nx]` (`c ∈ {0, 1}`: the
+    /// bin's `X` or `Ȳ`), by FFT products (no Gram matrix).
+    fn gram_apply(
+        &self,
+        ops: &HankelOps,
+        corr: &[Correction],
+        a: usize,
+        b: usize,
+        v: &Mat<f64>,
+    ) -> Mat<f64> {
+        let nx = self.len - 1;
+        let coef = self.embed(corr, ops.ncols, b, v);
+        let w = ops.gram_mul(&coef);
+        self.embed_t(corr, a, nx, &w)
+    }
+
+    /// `M_b[:, c0 .. c0 + rows]ᵀ W` for `W` with `N` rows.
+    fn embed_t(&self, corr: &[Correction], c0: usize, rows: usize, w: &Mat<f64>) -> Mat<f64> {
+        let g0 = self.s + c0;
+        let mut out = Mat::from_fn(rows, w.ncols(), |i, j| w[(g0 + i, j)]);
+        for &c in &self.rel {
+            let cc = &corr[c];
+            let ew: Mat<f64> = cc.e.transpose() * w.as_ref().subrows(cc.e_off, cc.e.nrows());
+            let qc = cc.q_rows(g0, rows);
+            out -= &qc * &ew;
+        }
+        out
+    }
+
+    /// `trace(XᵀX)` of the bin (`O(L k²)`): the diagonal of `G_H` by the
+    /// lagged recurrence, minus the corrections' diagonal.
+    fn trace_x(&self, ops: &HankelOps) -> f64 {
+        let y = ops.signal();
+        let d = ops.d;
+        let nx = self.len - 1;
+        let mut diag = y[self.s..=self.s + d].iter().map(|v| v * v).sum::<f64>();
+        let mut total = 0.0;
+        let k = self.qb.ncols();
+        let qe: Mat<f64> = &self.qb * &self.ete;
+        for i in 0..nx {
+            if i > 0 {
+                diag +=
+                    y[self.s + i + d] * y[self.s + i + d] - y[self.s + i - 1] * y[self.s + i - 1];
+            }
+            let mut corr = 0.0;
+            for c in 0..k {
+                corr += 2.0 * self.rb[(i, c)] * self.qb[(i, c)] - qe[(i, c)] * self.qb[(i, c)];
+            }
+            total += diag - corr;
+        }
+        total
+    }
+
+    /// `M_b[:, cols] A` as an `N`-row coefficient matrix, for `A` indexed by
+    /// bin-local columns `c0 .. c0 + A.nrows()`.
+    fn embed(&self, corr: &[Correction], ncols: usize, c0: usize, a: &Mat<f64>) -> Mat<f64> {
+        let mut out = Mat::<f64>::zeros(ncols, a.ncols());
+        let g0 = self.s + c0;
+        for j in 0..a.ncols() {
+            for i in 0..a.nrows() {
+                out[(g0 + i, j)] = a[(i, j)];
+            }
+        }
+        for &c in &self.rel {
+            let cc = &corr[c];
+            let qc = cc.q_rows(g0, a.nrows());
+            let coef: Mat<f64> = qc.transpose() * a;
+            let contrib: Mat<f64> = &cc.e * &coef;
+            for j in 0..a.ncols() {
+                for t in 0..cc.e.nrows() {
+                    out[(cc.e_off + t, j)] -= contrib[(t, j)];
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Minimum-norm least squares of the bin's modes against `x₀`.
+///
+/// `sb = BᵀB` (`r × r`), `bx = Bᵀx₀`, modes `Φ = B W`; numpy's cut-off with
+/// `rows` the length of a mode.
+fn amplitudes(sb: &Mat<f64>, bx: &[f64], w: &Mat<c64>, rows: usize) -> Result<Vec<c64>> {
+    let r = w.ncols();
+    let evd = sb
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|_| Error::NoConvergence("the amplitude Gram eigen-decomposition"))?;
+    let mu: Vec<f64> = evd.S().column_vector().iter().copied().collect();
+    let p = evd.U();
+    let mu_max = mu.iter().copied().fold(0.0, f64::max);
+    let keep: Vec<usize> = (0..mu.len())
+        .filter(|&k| mu[k] > mu_max * f64::EPSILON * r as f64)
+        .collect();
+    let kk = keep.len();
+    if kk == 0 {
+        return Ok(vec![c64::new(0.0, 0.0); r]);
+    }
+    // Ψ = diag(√μ) Pᵀ W, qx = diag(μ^-½) Pᵀ bx
+    let psi = Mat::<c64>::from_fn(kk, r, |a, j| {
+        let k = keep[a];
+        let mut acc = c64::new(0.0, 0.0);
+        for t in 0..r {
+            acc += w[(t, j)] * p[(t, k)];
+        }
+        acc * mu[k].sqrt()
+    });
+    let qx: Vec<f64> = keep
+        .iter()
+        .map(|&k| (0..r).map(|t| p[(t, k)] * bx[t]).sum::<f64>() / mu[k].sqrt())
+        .collect();
+    let svd = psi
+        .thin_svd()
+        .map_err(|_| Error::NoConvergence("the least-squares SVD"))?;
+    let s: Vec<f64> = svd.S().column_vector().iter().map(|z| z.re).collect();
+    let cutoff = f64::EPSILON * (rows.max(r) as f64) * s.first().copied().unwrap_or(0.0);
+    let (u, v) = (svd.U(), svd.V());
+    let mut c = vec![c64::new(0.0, 0.0); s.len()];
+    for q in 0..s.len() {
+        if s[q] > cutoff {
+            let mut acc = c64::new(0.0, 0.0);
+            for a in 0..kk {
+                acc += u[(a, q)].conj() * qx[a];
+            }
+            c[q] = acc / s[q];
+        }
+    }
+    Ok((0..r)
+        .map(|j| (0..s.len()).map(|q| v[(j, q)] * c[q]).sum())
+        .collect())
+}
+
+/// The rank rule on the singular values, never retaining a zero one.
+fn retained_rank(rule: &Rank, sigma: &[f64], rows: usize, cols: usize) -> usize {
+    let mut r = rule.select(sigma, rows, cols);
+    while r > 0 && !(sigma[r - 1] > 0.0) {
+        r -= 1;
+    }
+    r
+}
+
+/// `v ↦ XᵀX v` of one bin by FFT products.
+struct BinOperator<'a> {
+    ops: &'a HankelOps,
+    corr: &'a [Correction],
+    data: &'a BinData,
+}
+
+impl krylov::GramOperator for BinOperator<'_> {
+    fn dim(&self) -> usize {
+        self.data.len - 1
+    }
+    fn apply(&self, v: &Mat<f64>) -> Mat<f64> {
+        self.data.gram_apply(self.ops, self.corr, 0, 0, v)
+    }
+}
+
+/// The fast mode's rank and top eigenpairs, or `None` for the exact path
+/// (full rank, or a rank above a quarter of the singular values).
+#[allow(clippy::type_complexity)]
+fn fast_top(
+    ops: &HankelOps,
+    corr: &[Correction],
+    data: &BinData,
+    rule: Rank,
+    rows: usize,
+    nx: usize,
+    seed: u64,
+) -> Result<Option<(usize, Vec<f64>, Mat<f64>)>> {
+    let op = BinOperator { ops, corr, data };
+    let n_sigma = rows.min(nx);
+    let cap = n_sigma / 4;
+    let finish = |top: krylov::TopPairs, r: usize| {
+        let sigma: Vec<f64> = top.values[..r].iter().map(|&l| l.max(0.0).sqrt()).collect();
+        let mut r = r;
+        while r > 0 && !(sigma[r - 1] > 0.0) {
+            r -= 1;
+        }
+        let v = Mat::from_fn(nx, r, |i, k| top.vectors[(i, k)]);
+        (r, sigma[..r].to_vec(), v)
+    };
+    match rule {
+        Rank::Full => Ok(None),
+        Rank::Fixed(r) => {
+            let r = r.min(n_sigma);
+            if r > cap {
+                return Ok(None);
+            }
+            let top = krylov::top_eigenpairs(&op, r, FAST_TOL, seed)?;
+            let r = r.min(top.values.len());
+            Ok(Some(finish(top, r)))
+        }
+        Rank::Energy(f) => {
+            let total = data.trace_x(ops);
+            if !(total > 0.0) {
+                return Ok(None);
+            }
+            let mut k = 16usize;
+            loop {
+                let top = krylov::top_eigenpairs(&op, k.min(n_sigma), FAST_TOL, seed)?;
+                let mut cum = 0.0;
+                let mut below = 0;
+                let mut reached = false;
+                for &l in &top.values {
+                    cum += l.max(0.0) / total;
+                    if cum < f {
+                        below += 1;
+                    } else {
+                        reached = true;
+                        break;
+                    }
+                }
+                if reached {
+                    let r = (below + 1).min(top.values.len());
+                    return Ok(Some(finish(top, r)));
+                }
+                if k >= cap {
+                    return Ok(None);
+                }
+                k *= 2;
+            }
+        }
+        Rank::OptimalHardThreshold => {
+            let (a, b) = if rows <= nx { (rows, nx) } else { (nx, rows) };
+            let omega = crate::rank::omega_of_beta(a as f64 / b as f64);
+            let mut k = 16usize;
+            loop {
+                let top = krylov::top_eigenpairs(&op, k.min(cap.max(1)), FAST_TOL, seed)?;
+                let kd = top.values.len();
+                let above = n_sigma as f64 / 2.0 - kd as f64;
+                let t = krylov::deflated_quantile(&op, &top.vectors, above, 6, 50, seed ^ 0xA5A5)?;
+                let tau = omega * t.max(0.0).sqrt();
+                let r = top
+                    .values
+                    .iter()
+                    .filter(|&&l| l.max(0.0).sqrt() > tau)
+                    .count()
+                    .max(1);
+                if r < kd {
+                    return Ok(Some(finish(top, r)));
+                }
+                if k >= cap {
+                    return Ok(None);
+                }
+                k *= 2;
+            }
+        }
+    }
+}
+
+/// Fits the DMD of one bin from its Gram.
+fn fit_bin(
+    ops: &HankelOps,
+    corr: &[Correction],
+    options: &MrdmdOptions,
+    (level, index, s, len): (usize, usize, usize, usize),
+    want_modes: bool,
+    mode: HankelMode,
+) -> Result<FittedBin> {
+    let data = BinData::new(corr, s, len);
+    let rows = ops.d + 1;
+    let nx = len - 1;
+    let n_sigma = rows.min(nx);
+    let rank_rule = options.dmd.rank;
+
+    // 1. the rank rule's singular values, eigenvectors of the retained top r
+    let fast = if mode == HankelMode::Fast && nx > FAST_MIN_COLUMNS {
+        fast_top(
+            ops,
+            corr,
+            &data,
+            rank_rule,
+            rows,
+            nx,
+            (level as u64) << 32 | index as u64,
+        )?
+    } else {
+        None
+    };
+    let (r, sigma, v) = match fast {
+        Some(t) => t,
+        None => {
+            let mut g = data.gram(ops);
+            let mut chosen = 0usize;
+            let (vals, v) = symeig::top_eigen(g.as_mut().submatrix_mut(0, 0, nx, nx), |vals| {
+                let sigma: Vec<f64> = vals[..n_sigma].iter().map(|&l| l.max(0.0).sqrt()).collect();
+                chosen = retained_rank(&rank_rule, &sigma, rows, nx);
+                chosen
+            })?;
+            let sigma: Vec<f64> = vals[..chosen].iter().map(|&l| l.max(0.0).sqrt()).collect();
+            (chosen, sigma, v)
+        }
+    };
+    let use_operator = mode == HankelMode::Fast && nx > FAST_MIN_COLUMNS;
+    let empty = |r: usize| FittedBin {
+        summary: BinSummary {
+            level,
+            index,
+            start: s,
+            len,
+            rank: r,
+            eigenvalues: Vec::new(),
+            slow: Vec::new(),
+            slow_amplitudes: Vec::new(),
+            slow_modes: want_modes.then(|| Mat::zeros(rows, 0)),
+        },
+        recon: Mat::zeros(ops.ncols, 0),
+        slow_eigs: Vec::new(),
+        update: None,
+    };
+    if r == 0 {
+        return Ok(empty(0));
+    }
+
+    // 2. the Gram again (the first copy holds the Householder vectors), or
+    //    its products by FFT in the fast mode
+    let g = (!use_operator).then(|| data.gram(ops));
+    let apply = |a: usize, b: usize, m: &Mat<f64>| -> Mat<f64> {
+        match &g {
+            Some(g) => g.as_ref().submatrix(a, b, nx, nx) * m,
+            None => data.gram_apply(ops, corr, a, b, m),
+        }
+    };
+    // V Σ⁻¹
+    let vs = Mat::from_fn(nx, r, |i, k| v[(i, k)] / sigma[k]);
+    let gxy_vs = apply(0, 1, &vs);
+    let atilde: Mat<f64> = vs.transpose() * &gxy_vs;
+    let (eigenvalues, w) = eigen_unit(atilde.as_ref())?;
+
+    // 3. amplitudes
+    let (c0, sb, bx) = match options.dmd.modes {
+        ModeKind::Projected => {
+            let gx_vs = apply(0, 0, &vs);
+            let sb: Mat<f64> = vs.transpose() * &gx_vs;
+            let bx: Vec<f64> = (0..r).map(|k| gx_vs[(0, k)]).collect();
+            (0usize, sb, bx)
+        }
+        ModeKind::Exact => {
+            let gyy_vs = apply(1, 1, &vs);
+            let sb: Mat<f64> = vs.transpose() * &gyy_vs;
+            // Bᵀ x₀ = Σ⁻¹ Vᵀ Ȳᵀ x₀, Ȳᵀx₀ = G[1..L, 0]
+            let e0 = Mat::from_fn(nx, 1, |i, _| if i == 0 { 1.0 } else { 0.0 });
+            let yx0 = apply(1, 0, &e0);
+            let bx: Vec<f64> = (0..r)
+                .map(|k| (0..nx).map(|i| vs[(i, k)] * yx0[(i, 0)]).sum())
+                .collect();
+            (1usize, sb, bx)
+        }
+    };
+    drop(g);
+    let amps = amplitudes(&sb, &bx, &w, rows)?;
+
+    // 4. slow modes
+    let rho = options.max_cycles / len as f64;
+    let slow: Vec<usize> = eigenvalues
+        .iter()
+        .enumerate()
+        .filter(|(_, &l)| eig_ln(l).norm() < rho * 2.0 * std::f64::consts::PI)
+        .map(|(k, _)| k)
+        .collect();
+    let q = slow.len();
+    let slow_eigs: Vec<c64> = slow.iter().map(|&k| eigenvalues[k]).collect();
+    // F = V Σ⁻¹ [Re(W_s b_s), −Im(W_s b_s)],  T = [Re λ^j; Im λ^j]
+    let wd = Mat::<c64>::from_fn(r, q, |t, c| w[(t, slow[c])] * amps[slow[c]]);
+    let wd_split = Mat::from_fn(r, 2 * q, |t, c| {
+        if c < q {
+            wd[(t, c)].re
+        } else {
+            -wd[(t, c - q)].im
+        }
+    });
+    let f: Mat<f64> = &vs * &wd_split;
+    let recon = data.embed(corr, ops.ncols, c0, &f);
+    let mode_coef = want_modes.then(|| {
+        let ws = Mat::from_fn(r, 2 * q, |t, c| {
+            if c < q {
+                w[(t, slow[c])].re
+            } else {
+                w[(t, slow[c - q])].im
+            }
+        });
+        let a: Mat<f64> = &vs * &ws;
+        data.embed(corr, ops.ncols, c0, &a)
+    });
+    let update = (q > 0).then(|| {
+        let t = Mat::from_fn(2 * q, len, |c, j| {
+            let p = eig_pow(slow_eigs[c % q], j);
+            if c < q {
+                p.re
+            } else {
+                p.im
+            }
+        });
+        (f, t, s + c0)
+    });
+    let slow_modes = match &mode_coef {
+        Some(coef) => {
+            let h = ops.h_mul_mat(coef);
+            Some(Mat::from_fn(rows, q, |i, c| {
+                c64::new(h[(i, c)], h[(i, q + c)])
+            }))
+        }
+        None => None,
+    };
+    Ok(FittedBin {
+        summary: BinSummary {
+            level,
+            index,
+            start: s,
+            len,
+            rank: r,
+            eigenvalues,
+            slow_amplitudes: slow.iter().map(|&k| amps[k]).collect(),
+            slow,
+            slow_modes,
+        },
+        recon,
+        slow_eigs,
+        update,
+    })
+}
+
+/// Which bins the requested columns depend on (all when `columns` is None):
+/// bottom-up, a bin is needed if it holds a requested column or overlaps a
+/// needed bin of the next level (the dense engine's rule).
+fn needed_bins(all: &[Vec<(usize, usize)>], columns: Option<&[usize]>) -> Vec<Vec<bool>> {
+    match columns {
+        None => all.iter().map(|b| vec![true; b.len()]).collect(),
+        Some(cols) => {
+            let mut needed: Vec<Vec<bool>> = all.iter().map(|b| vec![false; b.len()]).collect();
+            let mut next: Vec<(usize, usize)> = Vec::new();
+            for l in (0..all.len()).rev() {
+                for (j, &(s, len)) in all[l].iter().enumerate() {
+                    let holds = cols.iter().any(|&c| c >= s && c < s + len);
+                    let overlaps = next.iter().any(|&(s2, l2)| s < s2 + l2 && s2 < s + len);
+                    needed[l][j] = holds || overlaps;
+                }
+                next = all[l]
+                    .iter()
+                    .zip(&needed[l])
+                    .filter(|(_, &nd)| nd)
+                    .map(|(&b, _)| b)
+                    .collect();
+            }
+            needed
+        }
+    }
+}
+
+impl TimeDelayMrdmd for HankelEngine {
+    fn name(&self) -> &'static str {
+        match self.options.mode {
+            HankelMode::Exact => "hankel",
+            HankelMode::Fast => "hankel-fast",
+        }
+    }
+
+    fn decompose(
+        &self,
+        signal: &[f64],
+        delay: usize,
+        options: &MrdmdOptions,
+        request: &Request,
+    ) -> Result<Decomposition> {
+        let (_, n_snapshots) = validate(signal, delay, request)?;
+        options.dmd.rank.validate()?;
+        if !(options.max_cycles > 0.0 && options.max_cycles.is_finite()) {
+            return Err(Error::InvalidParameter(format!(
+                "max_cycles must be a positive number, got {}",
+                options.max_cycles
+            )));
+        }
+        let (max_level, clamped_from) = effective_max_level(n_snapshots, options.max_level)?;
+        let all: Vec<Vec<(usize, usize)>> = (0..=max_level)
+            .map(|l| array_split(n_snapshots, l))
+            .collect();
+        for (l, bins) in all.iter().enumerate() {
+            if let Some((j, &(_, len))) = bins.iter().enumerate().find(|(_, b)| b.1 < 2) {
+                return Err(Error::TooFewSnapshots {
+                    what: format!("level {l}, bin {j}"),
+                    snapshots: len,
+                    needed: 2,
+                });
+            }
+        }
+        let needed = needed_bins(
+            &all,
+            (!request.all_bins).then_some(request.snapshots.as_slice()),
+        );
+        let ops = HankelOps::new(signal, delay);
+        let mut corr: Vec<Correction> = Vec::new();
+        let mut levels: Vec<Vec<FittedBin>> = Vec::with_capacity(max_level + 1);
+        for l in 0..=max_level {
+            let todo: Vec<(usize, usize, usize, usize)> = all[l]
+                .iter()
+                .enumerate()
+                .filter(|(j, _)| needed[l][*j])
+                .map(|(j, &(s, len))| (l, j, s, len))
+                .collect();
+            // Large bins parallelise inside (faer, FFT columns); many small
+            // bins parallelise across bins.
+            let fitted: Vec<FittedBin> = todo
+                .par_iter()
+                .with_max_len(1)
+                .map(|&b| fit_bin(&ops, &corr, options, b, request.modes, self.options.mode))
+                .collect::<Result<_>>()?;
+            // apply the level's subtractions: update old Q's, add new pairs
+            let mut new_corr = Vec::new();
+            for fb in &fitted {
+                let Some((f, t, c0)) = &fb.update else {
+                    continue;
+                };
+                let (s, len) = (fb.summary.start, fb.summary.len);
+                for cc in corr.iter_mut() {
+                    if !cc.overlaps(s, len) {
+                        continue;
+                    }
+                    let qc = cc.q_rows(*c0, f.nrows());
+                    let coef: Mat<f64> = f.transpose() * &qc;
+                    let upd: Mat<f64> = t.transpose() * &coef;
+                    cc.sub_rows(s, &upd);
+                }
+                let mut e_emb = Mat::<f64>::zeros(ops.ncols, f.ncols());
+                for j in 0..f.ncols() {
+                    for i in 0..f.nrows() {
+                        e_emb[(c0 + i, j)] = f[(i, j)];
+                    }
+                }
+                new_corr.push(Correction {
+                    e_off: *c0,
+                    e: f.clone(),
+                    q_off: s,
+                    q: t.transpose().to_owned(),
+                    r: ops.gram_mul(&e_emb),
+                });
+            }
+            corr.extend(new_corr);
+            levels.push(fitted);
+        }
+
+        let mut residuals = Vec::new();
+        let mut components = Vec::new();
+        let y = ops.signal();
+        for &i in &request.snapshots {
+            let mut g = vec![0.0; ops.ncols];
+            let mut per_level = Vec::new();
+            for (l, bins) in levels.iter().enumerate() {
+                let bin = bins.iter().find(|b| b.contains(i)).ok_or_else(|| {
+                    Error::InvalidParameter(format!("snapshot {i} was not fitted at level {l}"))
+                })?;
+                if bin.slow_eigs.is_empty() {
+                    if request.components {
+                        per_level.push(vec![0.0; delay + 1]);
+                    }
+                    continue;
+                }
+                let coef = bin.coefficients(i);
+                if request.components {
+                    per_level.push(ops.h_mul(&coef));
+                }
+                for (a, b) in g.iter_mut().zip(&coef) {
+                    *a += b;
+                }
+            }
+            let rec = ops.h_mul(&g);
+            residuals.push((i, (0..=delay).map(|r| y[i + r] - rec[r]).collect()));
+            if request.components {
+                components.push((i, per_level));
+            }
+        }
+        let levels = levels
+            .into_iter()
+            .map(|bins| bins.into_iter().map(|b| b.summary).collect())
+            .collect();
+        Ok(Decomposition {
+            engine: self.name(),
+            delay,
+            n_snapshots,
+            max_level,
+            clamped_from,
+            levels,
+            residuals,
+            components,
+        })
+    }
+}

@@ -1,0 +1,338 @@
+//! Symmetric eigenproblems of Gram matrices: every eigenvalue, and the
+//! eigenvectors of the top `r` only.
+//!
+//! `G = Q T Qᵀ` by faer's Householder tridiagonalisation (the `O(n³)` step;
+//! see README-hankel for its cost), all eigenvalues of `T` by the implicit QR
+//! algorithm (`O(n²)`), then for the top `r`: inverse iteration on `T`
+//! (LAPACK `dstein`'s scheme: pivoted LU of `T − λI`, re-orthogonalisation
+//! inside clusters `|λ_i − λ_j| ≤ 10⁻³‖T‖`), or faer's divide and conquer
+//! when `r` is a large fraction of `n`; finally `V = Q Z` for the `r`
+//! columns only (`2n²r` flops).
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd::tridiag;
+use faer::linalg::householder;
+use faer::prelude::{Reborrow, ReborrowMut};
+use faer::{ColRef, Conj, Mat, MatMut};
+
+use crate::error::{Error, Result};
+
+/// Eigenvalues (non-increasing) of the symmetric matrix in `a` (lower
+/// triangle read, `a` destroyed) and the eigenvectors of the `choose(values)`
+/// largest.
+pub(crate) fn top_eigen(
+    mut a: MatMut<'_, f64>,
+    choose: impl FnOnce(&[f64]) -> usize,
+) -> Result<(Vec<f64>, Mat<f64>)> {
+    let n = a.nrows();
+    if n == 0 {
+        return Ok((Vec::new(), Mat::zeros(0, 0)));
+    }
+    if n == 1 {
+        let v = vec![a[(0, 0)]];
+        let r = choose(&v).min(1);
+        return Ok((v, Mat::from_fn(1, r, |_, _| 1.0)));
+    }
+    let par = faer::get_global_parallelism();
+    let bs = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n, n);
+    let mut hh = Mat::<f64>::zeros(bs, n - 1);
+    {
+        let mut buf = MemBuffer::new(tridiag::tridiag_in_place_scratch::<f64>(
+            n,
+            par,
+            Default::default(),
+        ));
+        tridiag::tridiag_in_place(
+            a.rb_mut(),
+            hh.as_mut(),
+            par,
+            MemStack::new(&mut buf),
+            Default::default(),
+        );
+    }
+    let diag: Vec<f64> = (0..n).map(|i| a[(i, i)]).collect();
+    let mut off: Vec<f64> = (0..n - 1).map(|i| a[(i + 1, i)]).collect();
+    off.push(0.0);
+    let mut vals = tridiagonal_eigenvalues(&diag, &off)?;
+    vals.sort_by(|x, y| y.total_cmp(x));
+    let r = choose(&vals).min(n);
+    if r == 0 {
+        return Ok((vals, Mat::zeros(n, 0)));
+    }
+    let mut z = if r <= 32.max(n / 8) {
+        inverse_iteration(&diag, &off[..n - 1], &vals[..r])
+    } else {
+        tridiagonal_top_vectors(&diag, &off, r)?
+    };
+    let mut buf = MemBuffer::new(
+        householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(
+            n - 1,
+            bs,
+            r,
+        ),
+    );
+    householder::apply_block_householder_sequence_on_the_left_in_place_with_conj(
+        a.rb().submatrix(1, 0, n - 1, n - 1),
+        hh.as_ref(),
+        Conj::No,
+        z.as_mut().subrows_mut(1, n - 1),
+        par,
+        MemStack::new(&mut buf),
+    );
+    Ok((vals, z))
+}
+
+/// All eigenvalues of the symmetric tridiagonal matrix (diagonal `d`,
+/// sub-diagonal `e`, `e.len() == d.len()`, last entry unused), by faer's QR.
+fn tridiagonal_eigenvalues(d: &[f64], e: &[f64]) -> Result<Vec<f64>> {
+    let n = d.len();
+    let mut s = faer::diag::Diag::<f64>::zeros(n);
+    let mut buf = MemBuffer::new(faer::linalg::temp_mat_scratch::<f64>(n, 1).array(4));
+    faer::linalg::evd::tridiagonal_self_adjoint_evd(
+        ColRef::from_slice(d).as_diagonal(),
+        ColRef::from_slice(e).as_diagonal(),
+        s.as_mut(),
+        None,
+        faer::Par::Seq,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .map_err(|_| Error::NoConvergence("the tridiagonal eigenvalue iteration"))?;
+    Ok(s.column_vector().iter().copied().collect())
+}
+
+/// Eigenvectors of the `r` largest eigenvalues of the tridiagonal matrix by
+/// faer's divide and conquer (all vectors, then the top `r` kept).
+fn tridiagonal_top_vectors(d: &[f64], e: &[f64], r: usize) -> Result<Mat<f64>> {
+    let n = d.len();
+    let par = faer::get_global_parallelism();
+    let mut s = faer::diag::Diag::<f64>::zeros(n);
+    let mut u = Mat::<f64>::zeros(n, n);
+    let mut buf = MemBuffer::new(faer::linalg::evd::self_adjoint_evd_scratch::<f64>(
+        n,
+        faer::linalg::evd::ComputeEigenvectors::Yes,
+        par,
+        Default::default(),
+    ));
+    faer::linalg::evd::tridiagonal_self_adjoint_evd(
+        ColRef::from_slice(d).as_diagonal(),
+        ColRef::from_slice(e).as_diagonal(),
+        s.as_mut(),
+        Some(u.as_mut()),
+        par,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .map_err(|_| Error::NoConvergence("the tridiagonal divide and conquer"))?;
+    // ascending order: the largest are the last columns
+    let mut idx: Vec<usize> = (0..n).collect();
+    idx.sort_by(|&i, &j| s[j].total_cmp(&s[i]));
+    Ok(Mat::from_fn(n, r, |i, k| u[(i, idx[k])]))
+}
+
+/// Inverse iteration on the tridiagonal `(d, e)` (`e.len() == n − 1`) for the
+/// eigenvalues `lambdas` (non-increasing): unit eigenvectors as columns.
+pub(crate) fn inverse_iteration(d: &[f64], e: &[f64], lambdas: &[f64]) -> Mat<f64> {
+    let n = d.len();
+    let r = lambdas.len();
+    let mut tnorm = 0.0f64;
+    for i in 0..n {
+        let mut s = d[i].abs();
+        if i > 0 {
+            s += e[i - 1].abs();
+        }
+        if i + 1 < n {
+            s += e[i].abs();
+        }
+        tnorm = tnorm.max(s);
+    }
+    let eps = f64::EPSILON;
+    let ortol = 1e-3 * tnorm;
+    let pertol = 10.0 * eps * tnorm;
+    let tiny = (eps * tnorm).max(f64::MIN_POSITIVE);
+    let mut z = Mat::<f64>::zeros(n, r);
+    let mut cluster_start = 0;
+    let mut prev_shift = f64::INFINITY;
+    let mut x = vec![0.0; n];
+    for k in 0..r {
+        if k > 0 && lambdas[k - 1] - lambdas[k] > ortol {
+            cluster_start = k;
+        }
+        let mut shift = lambdas[k];
+        if k > 0 && prev_shift - shift < pertol {
+            shift = prev_shift - pertol;
+        }
+        prev_shift = shift;
+        let lu = TridiagLu::new(d, e, shift, tiny);
+        // deterministic start (LAPACK uses a random one)
+        let mut state = 0x9E37_79B9_7F4A_7C15u64 ^ (k as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
+        for xi in x.iter_mut() {
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            *xi = (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+                - 0.5;
+        }
+        for _ in 0..4 {
+            normalise(&mut x);
+            lu.solve(&mut x);
+            for _ in 0..2 {
+                for j in cluster_start..k {
+                    let col = z.col(j);
+                    let dot: f64 = col.iter().zip(&x).map(|(a, b)| a * b).sum();
+                    for (xi, c) in x.iter_mut().zip(col.iter()) {
+                        *xi -= dot * c;
+                    }
+                }
+            }
+        }
+        normalise(&mut x);
+        for (i, v) in x.iter().enumerate() {
+            z[(i, k)] = *v;
+        }
+    }
+    z
+}
+
+fn normalise(x: &mut [f64]) {
+    let nrm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if nrm > 0.0 && nrm.is_finite() {
+        for v in x.iter_mut() {
+            *v /= nrm;
+        }
+    }
+}
+
+/// LU with partial pivoting of `T − σI` (LAPACK `dgttrf`), tiny pivots
+/// replaced by `±tiny` (as `dlagtf` does for inverse iteration).
+struct TridiagLu {
+    dl: Vec<f64>,
+    d: Vec<f64>,
+    du: Vec<f64>,
+    du2: Vec<f64>,
+    swap: Vec<bool>,
+}
+
+impl TridiagLu {
+    fn new(diag: &[f64], off: &[f64], shift: f64, tiny: f64) -> TridiagLu {
+        let n = diag.len();
+        let mut d: Vec<f64> = diag.iter().map(|v| v - shift).collect();
+        let mut dl = off.to_vec();
+        let mut du = off.to_vec();
+        let mut du2 = vec![0.0; n.saturating_sub(2)];
+        let mut swap = vec![false; n.saturating_sub(1)];
+        let fix = |v: &mut f64| {
+            if v.abs() < tiny {
+                *v = if *v < 0.0 { -tiny } else { tiny };
+            }
+        };
+        for i in 0..n.saturating_sub(1) {
+            if d[i].abs() >= dl[i].abs() {
+                fix(&mut d[i]);
+                let f = dl[i] / d[i];
+                dl[i] = f;
+                d[i + 1] -= f * du[i];
+            } else {
+                let f = d[i] / dl[i];
+                d[i] = dl[i];
+                dl[i] = f;
+                let t = du[i];
+                du[i] = d[i + 1];
+                d[i + 1] = t - f * d[i + 1];
+                if i + 2 < n {
+                    du2[i] = du[i + 1];
+                    du[i + 1] *= -f;
+                }
+                swap[i] = true;
+            }
+        }
+        fix(&mut d[n - 1]);
+        TridiagLu {
+            dl,
+            d,
+            du,
+            du2,
+            swap,
+        }
+    }
+
+    /// Solves `(T − σI) x = b` in place (LAPACK `dgttrs`).
+    fn solve(&self, b: &mut [f64]) {
+        let n = b.len();
+        for i in 0..n.saturating_sub(1) {
+            if !self.swap[i] {
+                b[i + 1] -= self.dl[i] * b[i];
+            } else {
+                let t = b[i];
+                b[i] = b[i + 1];
+                b[i + 1] = t - self.dl[i] * b[i];
+            }
+        }
+        b[n - 1] /= self.d[n - 1];
+        if n > 1 {
+            b[n - 2] = (b[n - 2] - self.du[n - 2] * b[n - 1]) / self.d[n - 2];
+        }
+        for i in (0..n.saturating_sub(2)).rev() {
+            b[i] = (b[i] - self.du[i] * b[i + 1] - self.du2[i] * b[i + 2]) / self.d[i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Side;
+
+    fn spd(n: usize, seed: u64) -> Mat<f64> {
+        let mut state = seed;
+        let mut rnd = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        // a few large directions over a noise bulk, like a signal Gram
+        let b = Mat::from_fn(n + 20, n, |i, j| {
+            rnd()
+                + if i < 3 {
+                    30.0 * ((i + 1) as f64 * j as f64 * 0.1).sin()
+                } else {
+                    0.0
+                }
+        });
+        b.transpose() * &b
+    }
+
+    #[test]
+    fn matches_faer_full_eigen() {
+        for (n, r) in [(60, 5), (200, 40), (150, 150)] {
+            let g = spd(n, 7 + n as u64);
+            let full = g.self_adjoint_eigen(Side::Lower).unwrap();
+            let mut a = g.clone();
+            let (vals, v) = top_eigen(a.as_mut(), |_| r).unwrap();
+            let s = full.S().column_vector();
+            let scale = s[n - 1];
+            for k in 0..n {
+                // eigenvalue accuracy of backward-stable solvers: eps·‖G‖·n
+                assert!((vals[k] - s[n - 1 - k]).abs() < 1e-12 * scale * n as f64);
+            }
+            assert_eq!(v.ncols(), r);
+            // residual ‖G v − λ v‖ ≤ n·eps·‖G‖ and orthonormality
+            let gv = &g * &v;
+            for k in 0..r {
+                let res = (0..n)
+                    .map(|i| (gv[(i, k)] - vals[k] * v[(i, k)]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(res < 1e-12 * scale * n as f64, "n {n} k {k} residual {res}");
+            }
+            let vtv = v.transpose() * &v;
+            for i in 0..r {
+                for j in 0..r {
+                    let want = if i == j { 1.0 } else { 0.0 };
+                    assert!((vtv[(i, j)] - want).abs() < 1e-10, "orthogonality {i} {j}");
+                }
+            }
+        }
+    }
+}

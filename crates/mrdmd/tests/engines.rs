@@ -1,0 +1,351 @@
+//! The Hankel engine against the dense reference engine (issue #5).
+//!
+//! Every comparison runs both engines on the same seeded input and demands:
+//! the same effective `max_level`, the same fitted bins, per bin the same
+//! rank and the same number of slow modes, slow eigenvalues within 1e-6, and
+//! `r_i` (and `p_i^l`, slow modes `b φ`) within a relative L2 difference of
+//! 1e-6 (the issue's bound). The expected difference is the Gram matrix's
+//! rounding `ε (σ_1/σ_r)²` (module docs of `hankel_engine`); the signals all
+//! have a noise floor, so their retained singular values sit far above
+//! `√ε σ_1`.
+
+use mrdmd::{
+    c64, DenseEngine, HankelEngine, ModeKind, MrdmdOptions, Rank, Request, TimeDelayMrdmd,
+};
+
+/// SplitMix64 with Box–Muller: a seeded Gaussian stream.
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+fn damped_sinusoids(n: usize, seed: u64) -> Vec<f64> {
+    let mut rng = Rng(seed);
+    (0..n)
+        .map(|i| {
+            let t = i as f64;
+            (-t / 4000.0).exp() * (0.031 * t).cos()
+                + 0.6 * (-t / 9000.0).exp() * (0.0047 * t + 0.4).sin()
+                + 0.3 * (0.2 * t).cos()
+                + 0.05 * rng.normal()
+        })
+        .collect()
+}
+
+fn chirp(n: usize, seed: u64) -> Vec<f64> {
+    let mut rng = Rng(seed);
+    (0..n)
+        .map(|i| {
+            let t = i as f64;
+            (0.01 * t + 2.0e-5 * t * t).sin() + 0.2 + 0.1 * rng.normal()
+        })
+        .collect()
+}
+
+/// Mesh tone of period 837.76 samples with 3 harmonics, an impulse response
+/// once per 13404 samples (first at sample 700), noise.
+fn gear_like(n: usize, seed: u64) -> Vec<f64> {
+    let mut rng = Rng(seed);
+    let w = 2.0 * std::f64::consts::PI / 837.76;
+    (0..n)
+        .map(|i| {
+            let t = i as f64;
+            let mut v = 0.0;
+            for (h, a) in [(1.0, 1.0), (2.0, 0.5), (3.0, 0.25)] {
+                v += a * (h * w * t + 0.3 * h).cos();
+            }
+            let k = (i + 13404 - 700) % 13404;
+            let tau = k as f64;
+            v += 2.0 * (-tau / 40.0).exp() * (0.9 * tau).sin();
+            v + 0.05 * rng.normal()
+        })
+        .collect()
+}
+
+fn rel_l2(a: &[f64], b: &[f64]) -> f64 {
+    let num: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
+    let den: f64 = b.iter().map(|y| y * y).sum();
+    (num / den.max(f64::MIN_POSITIVE)).sqrt()
+}
+
+fn sorted(mut v: Vec<c64>) -> Vec<c64> {
+    v.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+    v
+}
+
+fn options(rank: Rank, modes: ModeKind, max_level: usize) -> MrdmdOptions {
+    MrdmdOptions {
+        dmd: mrdmd::DmdOptions { rank, modes },
+        max_level,
+        max_cycles: 1.0,
+    }
+}
+
+/// Runs both engines and compares everything the request asks for.
+fn compare(signal: &[f64], delay: usize, opts: &MrdmdOptions, request: &Request, what: &str) {
+    let dense = DenseEngine.decompose(signal, delay, opts, request).unwrap();
+    let fast = HankelEngine::default()
+        .decompose(signal, delay, opts, request)
+        .unwrap();
+    assert_eq!(dense.max_level, fast.max_level, "{what}");
+    assert_eq!(dense.clamped_from, fast.clamped_from, "{what}");
+    assert_eq!(dense.n_snapshots, fast.n_snapshots, "{what}");
+    assert_eq!(dense.levels.len(), fast.levels.len(), "{what}");
+    for (l, (db, fb)) in dense.levels.iter().zip(&fast.levels).enumerate() {
+        assert_eq!(db.len(), fb.len(), "{what}: level {l} bin count");
+        for (d, f) in db.iter().zip(fb) {
+            let w = format!("{what}: level {l} bin {}", d.index);
+            assert_eq!((d.start, d.len), (f.start, f.len), "{w}");
+            assert_eq!(d.rank, f.rank, "{w}: rank");
+            assert_eq!(d.slow.len(), f.slow.len(), "{w}: slow-mode count");
+            let (de, fe) = (sorted(d.slow_eigenvalues()), sorted(f.slow_eigenvalues()));
+            for (a, b) in de.iter().zip(&fe) {
+                assert!((a - b).norm() < 1e-6, "{w}: slow eigenvalue {a} vs {b}");
+            }
+            if let (Some(dm), Some(fm)) = (&d.slow_modes, &f.slow_modes) {
+                // modes up to a phase: compare b_k φ_k of matching eigenvalues
+                let fe = f.slow_eigenvalues();
+                for (kd, &ld) in d.slow_eigenvalues().iter().enumerate() {
+                    let kf = (0..fe.len())
+                        .min_by(|&a, &b| (fe[a] - ld).norm().total_cmp(&(fe[b] - ld).norm()))
+                        .unwrap();
+                    let (ad, af) = (d.slow_amplitudes[kd], f.slow_amplitudes[kf]);
+                    let mut num = 0.0;
+                    let mut den = 0.0;
+                    for i in 0..dm.nrows() {
+                        let x = dm[(i, kd)] * ad;
+                        let y = fm[(i, kf)] * af;
+                        num += (x - y).norm_sqr();
+                        den += x.norm_sqr();
+                    }
+                    let e = (num / den.max(f64::MIN_POSITIVE)).sqrt();
+                    assert!(e < 1e-6, "{w}: slow mode {kd} (b φ) differs by {e:.2e}");
+                }
+            }
+        }
+    }
+    let mut worst = 0.0f64;
+    for &i in &request.snapshots {
+        let (a, b) = (fast.residual(i).unwrap(), dense.residual(i).unwrap());
+        let e = rel_l2(a, b);
+        worst = worst.max(e);
+        assert!(e < 1e-6, "{what}: r_{i} relative L2 difference {e:.3e}");
+    }
+    if request.components {
+        assert_eq!(fast.components.len(), dense.components.len());
+        for ((i, fc), (_, dc)) in fast.components.iter().zip(&dense.components) {
+            assert_eq!(fc.len(), dc.len());
+            let x_norm = signal[*i..*i + delay + 1]
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>()
+                .sqrt();
+            for (l, (a, b)) in fc.iter().zip(dc).enumerate() {
+                // relative to the component, or to 1e-3 of the snapshot when
+                // the component is (nearly) zero
+                let nb = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+                let e = a
+                    .iter()
+                    .zip(b)
+                    .map(|(x, y)| (x - y).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+                    / nb.max(1e-3 * x_norm);
+                assert!(e < 1e-6, "{what}: p_{i}^{l} relative difference {e:.3e}");
+            }
+        }
+    }
+    eprintln!("{what}: ok (worst r_i difference {worst:.2e})");
+}
+
+const RANKS: [Rank; 4] = [
+    Rank::OptimalHardThreshold,
+    Rank::Energy(0.99),
+    Rank::Fixed(8),
+    Rank::Full,
+];
+
+#[test]
+fn r0_matches_dense_for_every_rank_rule_and_mode() {
+    let signals: [(&str, Vec<f64>); 3] = [
+        ("damped", damped_sinusoids(900, 1)),
+        ("chirp", chirp(900, 2)),
+        ("gear", gear_like(900, 3)),
+    ];
+    for (name, y) in &signals {
+        for rank in RANKS {
+            for modes in [ModeKind::Projected, ModeKind::Exact] {
+                for max_level in [0, 3, 6] {
+                    let opts = options(rank, modes, max_level);
+                    let what = format!("{name} n=900 d=600 {rank:?} {modes:?} L={max_level}");
+                    compare(y, 600, &opts, &Request::default(), &what);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn r0_matches_dense_at_the_small_benchmark_size() {
+    // 3000 samples, d = 2000 (the benchmark's small size)
+    for (name, y) in [
+        ("gear", gear_like(3000, 11)),
+        ("damped", damped_sinusoids(3000, 12)),
+    ] {
+        for rank in [Rank::OptimalHardThreshold, Rank::Energy(0.999)] {
+            let opts = options(rank, ModeKind::Projected, 6);
+            let what = format!("{name} n=3000 d=2000 {rank:?} L=6");
+            compare(&y, 2000, &opts, &Request::default(), &what);
+        }
+    }
+    let y = chirp(3000, 13);
+    let opts = options(Rank::OptimalHardThreshold, ModeKind::Exact, 4);
+    compare(
+        &y,
+        2000,
+        &opts,
+        &Request::default(),
+        "chirp n=3000 d=2000 OHT exact L=4",
+    );
+}
+
+#[test]
+fn all_bins_components_and_modes_match_dense() {
+    let request = Request {
+        snapshots: vec![0, 17, 150, 299],
+        all_bins: true,
+        components: true,
+        modes: true,
+    };
+    for (name, y) in [
+        ("gear", gear_like(700, 21)),
+        ("chirp", chirp(700, 22)),
+        ("damped", damped_sinusoids(700, 23)),
+    ] {
+        for rank in RANKS {
+            for modes in [ModeKind::Projected, ModeKind::Exact] {
+                let opts = options(rank, modes, 4);
+                let what = format!("{name} n=700 d=400 all bins {rank:?} {modes:?}");
+                compare(&y, 400, &opts, &request, &what);
+            }
+        }
+    }
+}
+
+#[test]
+fn pruned_requests_match_dense() {
+    // requested snapshots away from 0: the pruned bin sets must agree too
+    let y = gear_like(1200, 31);
+    let request = Request {
+        snapshots: vec![333, 599],
+        all_bins: false,
+        components: true,
+        modes: false,
+    };
+    for rank in [Rank::OptimalHardThreshold, Rank::Fixed(12)] {
+        let opts = options(rank, ModeKind::Projected, 5);
+        compare(&y, 600, &opts, &request, &format!("gear pruned {rank:?}"));
+    }
+}
+
+#[test]
+fn small_delay_clamped_level_and_errors_match_dense() {
+    // delay smaller than the bin: rows < columns (min(rows, cols) = d+1)
+    let y = damped_sinusoids(400, 41);
+    let opts = options(Rank::OptimalHardThreshold, ModeKind::Projected, 9);
+    compare(
+        &y,
+        20,
+        &opts,
+        &Request::default(),
+        "small delay, clamped level",
+    );
+    let bad = [
+        (vec![1.0; 10], 9usize),
+        (vec![1.0, f64::NAN, 2.0, 3.0], 1),
+        (Vec::new(), 0),
+    ];
+    for (sig, d) in bad {
+        let a = DenseEngine
+            .decompose(&sig, d, &MrdmdOptions::default(), &Request::default())
+            .unwrap_err();
+        let b = HankelEngine::default()
+            .decompose(&sig, d, &MrdmdOptions::default(), &Request::default())
+            .unwrap_err();
+        assert_eq!(a.to_string(), b.to_string());
+    }
+    // a zero signal: no modes anywhere, r_0 = 0, no NaN
+    let z = vec![0.0; 300];
+    let out = HankelEngine::default()
+        .decompose(&z, 200, &MrdmdOptions::default(), &Request::default())
+        .unwrap();
+    assert!(out.levels.iter().flatten().all(|b| b.rank == 0));
+    assert!(out.residual(0).unwrap().iter().all(|v| *v == 0.0));
+}
+
+/// The fast mode against the exact mode on bins wide enough for its Krylov
+/// path (level 0 has 2000 `X` columns > `FAST_MIN_COLUMNS`): a fixed rank
+/// and the energy rule are exact rules there (only the Krylov tolerance
+/// 1e-9 enters), the optimal hard threshold uses an estimated median.
+#[test]
+fn fast_mode_against_exact_mode() {
+    use mrdmd::HankelMode;
+    let exact = HankelEngine::new(HankelMode::Exact);
+    let fast = HankelEngine::new(HankelMode::Fast);
+    for (name, y) in [
+        ("gear", gear_like(3000, 51)),
+        ("damped", damped_sinusoids(3000, 52)),
+        ("chirp", chirp(3000, 53)),
+    ] {
+        for rank in [
+            Rank::Fixed(12),
+            Rank::Energy(0.9),
+            Rank::OptimalHardThreshold,
+        ] {
+            let opts = options(rank, ModeKind::Projected, 4);
+            let a = exact
+                .decompose(&y, 1000, &opts, &Request::default())
+                .unwrap();
+            let b = fast
+                .decompose(&y, 1000, &opts, &Request::default())
+                .unwrap();
+            let ranks_a: Vec<usize> = a.levels.iter().map(|l| l[0].rank).collect();
+            let ranks_b: Vec<usize> = b.levels.iter().map(|l| l[0].rank).collect();
+            let slow_a: Vec<usize> = a.levels.iter().map(|l| l[0].slow.len()).collect();
+            let slow_b: Vec<usize> = b.levels.iter().map(|l| l[0].slow.len()).collect();
+            let e = rel_l2(b.residual(0).unwrap(), a.residual(0).unwrap());
+            eprintln!(
+                "fast vs exact {name} {rank:?}: ranks {ranks_a:?} vs {ranks_b:?}, slow {slow_a:?} vs {slow_b:?}, r_0 difference {e:.2e}"
+            );
+            assert_eq!(slow_a, slow_b, "{name} {rank:?}");
+            match rank {
+                Rank::OptimalHardThreshold => {
+                    // an estimated median: the level-0 rank may move by up to
+                    // 10 % (noise modes just above the threshold); r_0 stays close
+                    let diff = (ranks_a[0] as f64 - ranks_b[0] as f64).abs();
+                    assert!(
+                        diff <= 0.1 * ranks_a[0] as f64,
+                        "{name}: rank {ranks_a:?} vs {ranks_b:?}"
+                    );
+                    assert_eq!(ranks_a[1..], ranks_b[1..]);
+                    assert!(e < 1e-2, "{name}: r_0 difference {e:.2e}");
+                }
+                _ => {
+                    assert_eq!(ranks_a, ranks_b, "{name} {rank:?}");
+                    assert!(e < 1e-6, "{name} {rank:?}: r_0 difference {e:.2e}");
+                }
+            }
+        }
+    }
+}
