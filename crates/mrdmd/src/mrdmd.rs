@@ -43,6 +43,50 @@ impl Default for MrdmdOptions {
     }
 }
 
+impl MrdmdOptions {
+    /// Checks the rank rule and `max_cycles`.
+    pub fn validate(&self) -> Result<()> {
+        self.dmd.rank.validate()?;
+        if !(self.max_cycles > 0.0 && self.max_cycles.is_finite()) {
+            return Err(Error::InvalidParameter(format!(
+                "max_cycles must be a positive number, got {}",
+                self.max_cycles
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Which bins the requested columns depend on (all when `columns` is None):
+/// bottom-up, a bin is needed if it holds a requested column or overlaps a
+/// needed bin of the next level. Shared by every engine.
+pub(crate) fn needed_bins(
+    all: &[Vec<(usize, usize)>],
+    columns: Option<&[usize]>,
+) -> Vec<Vec<bool>> {
+    match columns {
+        None => all.iter().map(|b| vec![true; b.len()]).collect(),
+        Some(cols) => {
+            let mut needed: Vec<Vec<bool>> = all.iter().map(|b| vec![false; b.len()]).collect();
+            let mut next: Vec<(usize, usize)> = Vec::new();
+            for l in (0..all.len()).rev() {
+                for (j, &(s, len)) in all[l].iter().enumerate() {
+                    let holds = cols.iter().any(|&c| c >= s && c < s + len);
+                    let overlaps = next.iter().any(|&(s2, l2)| s < s2 + l2 && s2 < s + len);
+                    needed[l][j] = holds || overlaps;
+                }
+                next = all[l]
+                    .iter()
+                    .zip(&needed[l])
+                    .filter(|(_, &nd)| nd)
+                    .map(|(&b, _)| b)
+                    .collect();
+            }
+            needed
+        }
+    }
+}
+
 /// The bins of level `level` for `n` columns: `numpy.array_split` boundaries
 /// as `(start, len)` pairs.
 pub fn array_split(n: usize, level: usize) -> Vec<(usize, usize)> {
@@ -156,13 +200,7 @@ impl Mrdmd {
         options: &MrdmdOptions,
         columns: Option<&[usize]>,
     ) -> Result<Mrdmd> {
-        options.dmd.rank.validate()?;
-        if !(options.max_cycles > 0.0 && options.max_cycles.is_finite()) {
-            return Err(Error::InvalidParameter(format!(
-                "max_cycles must be a positive number, got {}",
-                options.max_cycles
-            )));
-        }
+        options.validate()?;
         let (m, n) = data.shape();
         if m == 0 || n == 0 {
             return Err(Error::Empty);
@@ -187,30 +225,7 @@ impl Mrdmd {
                 )));
             }
         }
-        // Which bins are needed: bottom-up, a bin is needed if it holds a
-        // requested column or overlaps a needed bin of the next level.
-        let needed: Vec<Vec<bool>> = match columns {
-            None => all_bins.iter().map(|b| vec![true; b.len()]).collect(),
-            Some(cols) => {
-                let mut needed: Vec<Vec<bool>> =
-                    all_bins.iter().map(|b| vec![false; b.len()]).collect();
-                let mut next: Vec<(usize, usize)> = Vec::new();
-                for l in (0..=max_level).rev() {
-                    for (j, &(s, len)) in all_bins[l].iter().enumerate() {
-                        let holds = cols.iter().any(|&c| c >= s && c < s + len);
-                        let overlaps = next.iter().any(|&(s2, l2)| s < s2 + l2 && s2 < s + len);
-                        needed[l][j] = holds || overlaps;
-                    }
-                    next = all_bins[l]
-                        .iter()
-                        .zip(&needed[l])
-                        .filter(|(_, &nd)| nd)
-                        .map(|(&b, _)| b)
-                        .collect();
-                }
-                needed
-            }
-        };
+        let needed = needed_bins(&all_bins, columns);
 
         let mut work: Mat<f64> = data.to_owned();
         let mut levels = Vec::with_capacity(max_level + 1);

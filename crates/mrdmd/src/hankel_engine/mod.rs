@@ -60,7 +60,7 @@ use rayon::prelude::*;
 use crate::dmd::{eig_ln, eig_pow, eigen_unit};
 use crate::engine::{validate, BinSummary, Decomposition, Request, TimeDelayMrdmd};
 use crate::error::{Error, Result};
-use crate::mrdmd::{array_split, effective_max_level, MrdmdOptions};
+use crate::mrdmd::{array_split, effective_max_level, needed_bins, MrdmdOptions};
 use crate::{ModeKind, Rank};
 
 use ops::HankelOps;
@@ -716,33 +716,6 @@ fn fit_bin(
     })
 }
 
-/// Which bins the requested columns depend on (all when `columns` is None):
-/// bottom-up, a bin is needed if it holds a requested column or overlaps a
-/// needed bin of the next level (the dense engine's rule).
-fn needed_bins(all: &[Vec<(usize, usize)>], columns: Option<&[usize]>) -> Vec<Vec<bool>> {
-    match columns {
-        None => all.iter().map(|b| vec![true; b.len()]).collect(),
-        Some(cols) => {
-            let mut needed: Vec<Vec<bool>> = all.iter().map(|b| vec![false; b.len()]).collect();
-            let mut next: Vec<(usize, usize)> = Vec::new();
-            for l in (0..all.len()).rev() {
-                for (j, &(s, len)) in all[l].iter().enumerate() {
-                    let holds = cols.iter().any(|&c| c >= s && c < s + len);
-                    let overlaps = next.iter().any(|&(s2, l2)| s < s2 + l2 && s2 < s + len);
-                    needed[l][j] = holds || overlaps;
-                }
-                next = all[l]
-                    .iter()
-                    .zip(&needed[l])
-                    .filter(|(_, &nd)| nd)
-                    .map(|(&b, _)| b)
-                    .collect();
-            }
-            needed
-        }
-    }
-}
-
 impl TimeDelayMrdmd for HankelEngine {
     fn name(&self) -> &'static str {
         match self.options.mode {
@@ -759,13 +732,7 @@ impl TimeDelayMrdmd for HankelEngine {
         request: &Request,
     ) -> Result<Decomposition> {
         let (_, n_snapshots) = validate(signal, delay, request)?;
-        options.dmd.rank.validate()?;
-        if !(options.max_cycles > 0.0 && options.max_cycles.is_finite()) {
-            return Err(Error::InvalidParameter(format!(
-                "max_cycles must be a positive number, got {}",
-                options.max_cycles
-            )));
-        }
+        options.validate()?;
         let (max_level, clamped_from) = effective_max_level(n_snapshots, options.max_level)?;
         let all: Vec<Vec<(usize, usize)>> = (0..=max_level)
             .map(|l| array_split(n_snapshots, l))
