@@ -11,3 +11,4 @@ pub mod io;
 pub mod pipeline;
 pub mod plot;
 pub mod progress;
+pub mod report;

@@ -21,6 +21,8 @@ enum Command {
     Baseline(commands::baseline::BaselineArgs),
     /// Time the mrDMD engines (and PyDMD) at three sizes and print a table.
     Bench(commands::bench::BenchArgs),
+    /// Run the paper's study end to end and write an HTML report.
+    Demo(commands::demo::DemoArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -29,6 +31,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Detect(args) => commands::detect::run(args),
         Command::Baseline(args) => commands::baseline::run(args),
         Command::Bench(args) => commands::bench::run(args),
+        Command::Demo(args) => commands::demo::run(args),
     }
 }
 

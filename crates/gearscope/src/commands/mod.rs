@@ -3,5 +3,6 @@
 
 pub mod baseline;
 pub mod bench;
+pub mod demo;
 pub mod detect;
 pub mod simulate;

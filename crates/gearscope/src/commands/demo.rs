@@ -1,0 +1,1018 @@
+//! `gearscope demo [--out DIR] [--quick]`: the paper's simulation study end to
+//! end (paper §4), every figure regenerated, and an HTML report `DIR/index.html`.
+//!
+//! Stages: simulate the six headline scenarios (steady load, turbulent wind
+//! 5 m/s and 13 m/s; healthy and cracked, severity 0.13), run the baselines
+//! (FFT with the mesh harmonics, TSA over the mesh period, EMD + Hilbert), run
+//! the mrDMD residual pipeline (Algorithm 2) on every scenario, and the
+//! too-shallow counter-example of the paper's figure 18 on the cracked ones.
+//!
+//! # Configurations
+//! * **paper**: the whole 40201-sample signal, delay 32000, `L = 11`,
+//!   counter-example `L = 7`. Needs the structure-exploiting `hankel` engine
+//!   (the dense engine would need a 32001 × 8201 SVD).
+//! * **quick**: the first 6000 samples (0 … 161°, so the crack hit at 67° is
+//!   inside `r_0`, which covers 0 … 129°), delay 4800 (the paper's fraction
+//!   0.796 of the window), `L = 7`, counter-example `L = 3` (the paper's
+//!   `11 → 7` shifted to the shallower tree of the smaller window), dense
+//!   engine. The signal is not resampled: a shorter window keeps the physics
+//!   and the method unchanged.
+//!
+//! Without `--quick` the paper configuration runs when the `hankel` engine is
+//! registered, else the quick one, and the page says so.
+//!
+//! # Summary criterion (measured, never assumed)
+//! For an envelope `e(θ)` over the gear angle θ, the crack windows are
+//! `[a − 5°, a + 10°]` for the crack angles `a ∈ {67°, 427°, 787°}` inside the
+//! analysed range (the contact window `[a, a + 5°)` widened by 5° either side).
+//! The localisation ratio is `ρ = max_{θ ∈ windows} e / max_{θ ∉ windows} e`; the
+//! damage *stands out* when `ρ > 2` ([`STANDS_OUT_RATIO`]): the envelope near the
+//! crack is at least twice its largest value anywhere else. The healthy
+//! scenarios are measured with the same windows as a control. The FFT has no
+//! angle: its row gives the sideband energy ratio (amplitudes at the mesh
+//! harmonics ± 1…3 revolution orders over the amplitudes at the harmonics) and
+//! the damage stands out when the cracked ratio exceeds the healthy one of the
+//! same load by [`STANDS_OUT_RATIO`].
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{anyhow, Context};
+use clap::Args;
+use serde_json::json;
+
+use crate::engines;
+use crate::io;
+use crate::pipeline::{self, DetectOptions};
+use crate::plot::{self, Figure, Panel, Rect, Rgb, XUnit};
+use crate::progress::Progress;
+use crate::report::{FigureSection, Report, Table};
+
+/// Localisation ratio above which the damage "stands out" (see the module docs).
+pub const STANDS_OUT_RATIO: f64 = 2.0;
+
+/// Crack angles of the damaged gear within the paper's 3 revolutions (DESIGN.md §2).
+pub const CRACK_ANGLES: [f64; 3] = [67.0, 427.0, 787.0];
+
+/// Width of the crack's contact window in degrees (`[67°, 72°)`).
+const CRACK_WIDTH: f64 = 5.0;
+
+/// Margin either side of the crack window for the localisation ratio, degrees.
+const CRACK_MARGIN: f64 = 5.0;
+
+/// Revolution orders of the sidebands used by the FFT sideband energy ratio.
+const SIDEBAND_ORDERS: usize = 3;
+
+/// Arguments of `gearscope demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Output directory (created if needed); the report is DIR/index.html.
+    #[arg(long, default_value = "gearscope-demo")]
+    pub out: PathBuf,
+    /// Reduced configuration for a fast look (first 6000 samples, delay 4800, L = 7, dense engine; under a minute).
+    /// Without it the paper configuration runs when the hankel engine exists (about 8 minutes per signal, 9 signals, on 2 cores).
+    #[arg(long)]
+    pub quick: bool,
+}
+
+/// The analysis configuration of a demo run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DemoConfig {
+    /// "paper" or "quick".
+    pub mode: &'static str,
+    /// Samples analysed by the mrDMD (the first `window` of each signal).
+    pub window: usize,
+    /// Delay of the time-delay embedding.
+    pub delay: usize,
+    /// Deepest mrDMD level.
+    pub max_level: usize,
+    /// The too-shallow level of the figure-18 counter-example.
+    pub counter_level: usize,
+    /// Engine name (see [`engines::by_name`]).
+    pub engine: &'static str,
+    /// Why this configuration was chosen (shown on the page).
+    pub note: String,
+}
+
+impl DemoConfig {
+    /// The paper's configuration (needs the `hankel` engine).
+    pub fn paper() -> DemoConfig {
+        DemoConfig {
+            mode: "paper",
+            window: gearsim::model::PAPER_SAMPLES,
+            delay: 32000,
+            max_level: 11,
+            counter_level: 7,
+            engine: "hankel",
+            note: "Paper configuration: the whole signal (40201 samples), delay 32000, L = 11; counter-example L = 7.".into(),
+        }
+    }
+
+    /// The reduced configuration (dense engine, a 6000-sample window).
+    pub fn quick(reason: &str) -> DemoConfig {
+        DemoConfig {
+            mode: "quick",
+            window: 6000,
+            delay: 4800,
+            max_level: 7,
+            counter_level: 3,
+            engine: "dense",
+            note: format!(
+                "Reduced (quick) configuration: {reason} The mrDMD analyses the first 6000 samples of each 40201-sample signal \
+                 (0 to 161 degrees of the damaged gear, not resampled), with delay 4800 (the paper's fraction 0.796), \
+                 L = 7 and the counter-example L = 3, on the dense engine; r_0 then covers 0 to 129 degrees and contains \
+                 one crack hit (67 degrees). The baselines (FFT, TSA, EMD) use the whole signal as in the paper."
+            ),
+        }
+    }
+
+    /// The configuration for the command-line flags.
+    pub fn choose(quick: bool) -> DemoConfig {
+        if quick {
+            DemoConfig::quick("requested with --quick.")
+        } else if engines::by_name("hankel").is_some() {
+            DemoConfig::paper()
+        } else {
+            DemoConfig::quick(
+                "the paper scale (a 32001 x 8201 Hankel matrix per signal) needs the structure-exploiting \"hankel\" \
+                 engine, which is not registered in this build, so the quick configuration runs instead.",
+            )
+        }
+    }
+}
+
+/// Localisation of an envelope around the crack angles (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Localisation {
+    /// Largest envelope value inside the crack windows.
+    pub max_in: f64,
+    /// Largest envelope value outside them.
+    pub max_out: f64,
+    /// Angle of the largest value inside (degrees).
+    pub peak_angle: f64,
+    /// `max_in / max_out`.
+    pub ratio: f64,
+    /// Crack angles inside the analysed range.
+    pub cracks: usize,
+}
+
+/// The localisation ratio of `env` over the angles `angle` (same length);
+/// `None` when no crack angle lies in the range or one side is empty.
+pub fn localisation(angle: &[f64], env: &[f64]) -> Option<Localisation> {
+    let n = angle.len().min(env.len());
+    if n == 0 {
+        return None;
+    }
+    let (lo, hi) = (angle[0], angle[n - 1]);
+    let cracks: Vec<f64> = CRACK_ANGLES
+        .iter()
+        .copied()
+        .filter(|&a| a >= lo && a <= hi)
+        .collect();
+    if cracks.is_empty() {
+        return None;
+    }
+    let inside = |t: f64| {
+        cracks
+            .iter()
+            .any(|&a| t >= a - CRACK_MARGIN && t <= a + CRACK_WIDTH + CRACK_MARGIN)
+    };
+    let (mut max_in, mut max_out, mut peak_angle) =
+        (f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NAN);
+    for k in 0..n {
+        if inside(angle[k]) {
+            if env[k] > max_in {
+                max_in = env[k];
+                peak_angle = angle[k];
+            }
+        } else if env[k] > max_out {
+            max_out = env[k];
+        }
+    }
+    if !(max_in.is_finite() && max_out.is_finite() && max_out > 0.0) {
+        return None;
+    }
+    Some(Localisation {
+        max_in,
+        max_out,
+        peak_angle,
+        ratio: max_in / max_out,
+        cracks: cracks.len(),
+    })
+}
+
+/// One simulated scenario.
+struct Scenario {
+    name: &'static str,
+    load: &'static str,
+    cracked: bool,
+    t: Vec<f64>,
+    angle: Vec<f64>,
+    acc: Vec<f64>,
+    force: Option<Vec<f64>>,
+    wind: Option<Vec<f64>>,
+}
+
+/// Baseline results of one scenario.
+struct Baselines {
+    freq: Vec<f64>,
+    spectrum: Vec<f64>,
+    harmonics: Vec<(usize, f64, f64)>,
+    ser: f64,
+    tsa_x: Vec<f64>,
+    tsa_amp: Vec<f64>,
+    tsa_phase: Vec<f64>,
+    tsa_res_angle: Vec<f64>,
+    tsa_res_env: Vec<f64>,
+    imfs: Vec<Vec<f64>>,
+    imf1_env: Vec<f64>,
+}
+
+const SCENARIOS: [(&str, &str, bool); 6] = [
+    ("steady-healthy", "steady load", false),
+    ("steady-cracked", "steady load", true),
+    ("wind5-healthy", "wind 5 m/s", false),
+    ("wind5-cracked", "wind 5 m/s", true),
+    ("wind13-healthy", "wind 13 m/s", false),
+    ("wind13-cracked", "wind 13 m/s", true),
+];
+
+fn crack_lines(mut p: Panel, lo: f64, hi: f64) -> Panel {
+    for a in CRACK_ANGLES {
+        if a >= lo && a <= hi {
+            p = p.vline(a, format!("{a}°"), Rgb::RED);
+        }
+    }
+    p
+}
+
+fn fmt_ratio(l: Option<Localisation>, cracked: bool) -> String {
+    match l {
+        None => "n/a (no crack angle in range)".into(),
+        Some(l) => {
+            let verdict = if l.ratio > STANDS_OUT_RATIO {
+                if cracked {
+                    "stands out"
+                } else {
+                    "false alarm"
+                }
+            } else if cracked {
+                "does not stand out"
+            } else {
+                "quiet (control)"
+            };
+            format!(
+                "ρ = {:.2} (peak at {:.1}°): {verdict}",
+                l.ratio, l.peak_angle
+            )
+        }
+    }
+}
+
+/// Sideband energy ratio of a spectrum: sidebands `h f_mesh ± k f_rev`
+/// (`k = 1..=3`, maximum within ±1 bin) over the harmonics' amplitudes.
+fn sideband_ratio(spec: &sigproc::Spectrum, harmonics: &[sigproc::Harmonic], f_rev: f64) -> f64 {
+    let res = spec.resolution();
+    let n = spec.value.len();
+    let at = |f: f64| -> f64 {
+        let b = (f / res).round();
+        if b < 1.0 || b as usize + 1 >= n {
+            return 0.0;
+        }
+        let b = b as usize;
+        spec.value[b - 1].max(spec.value[b]).max(spec.value[b + 1])
+    };
+    let (mut side, mut main) = (0.0, 0.0);
+    for h in harmonics {
+        main += h.value;
+        for k in 1..=SIDEBAND_ORDERS {
+            side += at(h.frequency - k as f64 * f_rev) + at(h.frequency + k as f64 * f_rev);
+        }
+    }
+    if main > 0.0 {
+        side / main
+    } else {
+        f64::NAN
+    }
+}
+
+fn run_baselines(s: &Scenario) -> anyhow::Result<Baselines> {
+    let mesh_period = super::baseline::DEFAULT_MESH_PERIOD;
+    let fmesh = 1.0 / mesh_period;
+    let f_rev = fmesh / gearsim::model::TEETH as f64;
+    let dt = gearsim::model::OUTPUT_STEP;
+    let spec = sigproc::amplitude_spectrum(&s.acc).context("computing the spectrum")?;
+    let marks =
+        sigproc::mark_harmonics(&spec, fmesh, 5, 2).context("marking the mesh harmonics")?;
+    let ser = sideband_ratio(&spec, &marks, f_rev);
+    let freq: Vec<f64> = spec.frequency.iter().map(|f| f / dt).collect();
+    let harmonics = marks
+        .iter()
+        .map(|m| (m.order, m.frequency / dt, m.value))
+        .collect();
+
+    let r = sigproc::tsa(&s.acc, &sigproc::Period::Samples(mesh_period))
+        .context("time-synchronous averaging")?;
+    let feats =
+        sigproc::hilbert_features(&r.average, 1.0).context("Hilbert transform of the TSA")?;
+    let b0 = r.boundaries[0];
+    let seg = r.boundaries[1] - r.boundaries[0];
+    let npts = r.len();
+    let tsa_x: Vec<f64> = (0..npts)
+        .map(|j| {
+            let t = b0 + j as f64 * seg / npts as f64;
+            let i = (t.floor() as usize).min(s.angle.len() - 2);
+            s.angle[i] + (s.angle[i + 1] - s.angle[i]) * (t - i as f64)
+        })
+        .collect();
+    let (first, residual) =
+        sigproc::tsa_residual(&s.acc, &r).context("computing the TSA residual")?;
+    let z = sigproc::analytic_signal(&residual)?;
+    let tsa_res_env = sigproc::instantaneous_amplitude(&z);
+    let tsa_res_angle = s.angle[first..first + residual.len()].to_vec();
+
+    let d = sigproc::emd(&s.acc, &sigproc::EmdConfig::default())
+        .context("empirical mode decomposition")?;
+    let imf1 = d
+        .imfs
+        .first()
+        .ok_or_else(|| anyhow!("EMD of {} returned no IMF", s.name))?;
+    let zi = sigproc::analytic_signal(imf1)?;
+    let imf1_env = sigproc::instantaneous_amplitude(&zi);
+    Ok(Baselines {
+        freq,
+        spectrum: spec.value.clone(),
+        harmonics,
+        ser,
+        tsa_x,
+        tsa_amp: feats.amplitude,
+        tsa_phase: feats.phase,
+        tsa_res_angle,
+        tsa_res_env,
+        imfs: d.imfs.iter().take(4).cloned().collect(),
+        imf1_env,
+    })
+}
+
+/// Runs `gearscope demo`.
+pub fn run(args: DemoArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let cfg = DemoConfig::choose(args.quick);
+    let engine = engines::by_name(cfg.engine)
+        .ok_or_else(|| anyhow!("the mrDMD engine {} is not available", cfg.engine))?;
+    io::ensure_out_dir(&args.out)?;
+    let out = &args.out;
+    let mut progress = Progress::new();
+    let say = |msg: &str| eprintln!("[demo {:6.1} s] {msg}", start.elapsed().as_secs_f64());
+    say(&format!(
+        "{} configuration, output {}",
+        cfg.mode,
+        out.display()
+    ));
+
+    // 1. simulate
+    progress.stage_with_len("simulating 6 scenarios", SCENARIOS.len() as u64);
+    say("simulating the 6 scenarios");
+    let mut scen = Vec::new();
+    for (k, (name, load, cracked)) in SCENARIOS.iter().enumerate() {
+        let o = gearsim::preset(name)?
+            .run()
+            .with_context(|| format!("simulating {name}"))?;
+        scen.push(Scenario {
+            name,
+            load,
+            cracked: *cracked,
+            t: o.signal.t,
+            angle: o.signal.angle_deg,
+            acc: o.signal.acc,
+            force: o.force.map(|f| f.values),
+            wind: o.wind,
+        });
+        progress.set_position(k as u64 + 1);
+    }
+    if scen.iter().any(|s| s.acc.len() < cfg.window) {
+        return Err(anyhow!(
+            "a simulated signal is shorter than the analysis window of {} samples",
+            cfg.window
+        ));
+    }
+
+    // 2. baselines
+    progress.stage_with_len("baselines (FFT, TSA, EMD)", SCENARIOS.len() as u64);
+    say("baselines: FFT, TSA, EMD on the whole signals");
+    let mut base = Vec::new();
+    for (k, s) in scen.iter().enumerate() {
+        base.push(run_baselines(s).with_context(|| format!("baselines of {}", s.name))?);
+        progress.set_position(k as u64 + 1);
+    }
+
+    // 3. mrDMD
+    let opts = DetectOptions {
+        delay: Some(cfg.delay),
+        max_level: cfg.max_level,
+        dt: gearsim::model::OUTPUT_STEP,
+        ..Default::default()
+    };
+    progress.stage_with_len(
+        format!("mrDMD L = {} ({} engine)", cfg.max_level, cfg.engine),
+        SCENARIOS.len() as u64,
+    );
+    let mut dets = Vec::new();
+    for (k, s) in scen.iter().enumerate() {
+        say(&format!(
+            "mrDMD L = {} on {} ({} of 6)",
+            cfg.max_level,
+            s.name,
+            k + 1
+        ));
+        let d = pipeline::detect(&s.acc[..cfg.window], &opts, engine.as_ref())
+            .with_context(|| format!("mrDMD of {}", s.name))?;
+        dets.push(d);
+        progress.set_position(k as u64 + 1);
+    }
+    progress.stage_with_len(
+        format!("mrDMD counter-example L = {}", cfg.counter_level),
+        3,
+    );
+    let counter_opts = DetectOptions {
+        max_level: cfg.counter_level,
+        ..opts.clone()
+    };
+    let mut counter = Vec::new();
+    for (k, s) in scen.iter().filter(|s| s.cracked).enumerate() {
+        say(&format!(
+            "mrDMD counter-example L = {} on {}",
+            cfg.counter_level, s.name
+        ));
+        let d = pipeline::detect(&s.acc[..cfg.window], &counter_opts, engine.as_ref())
+            .with_context(|| format!("mrDMD (L = {}) of {}", cfg.counter_level, s.name))?;
+        counter.push((s.name, d));
+        progress.set_position(k as u64 + 1);
+    }
+
+    // The tiling of figure 1: the whole tree (every bin of every level) in the
+    // quick configuration; at paper scale the bins fitted for r_0.
+    let full_tree = if cfg.mode == "quick" {
+        progress.stage("mrDMD full tree for figure 1");
+        say("mrDMD full tree (every bin) of steady-cracked for the tiling of figure 1");
+        let request = mrdmd::Request {
+            snapshots: vec![0],
+            all_bins: true,
+            components: false,
+            modes: false,
+        };
+        Some(
+            engine
+                .decompose(
+                    &scen[1].acc[..cfg.window],
+                    cfg.delay,
+                    &opts.mrdmd(),
+                    &request,
+                )
+                .context("mrDMD full tree of steady-cracked")?,
+        )
+    } else {
+        None
+    };
+
+    // 4. figures
+    progress.stage("figures");
+    say("writing the figures");
+    let mut figs: Vec<FigureSection> = Vec::new();
+    let fsec = |id: &str, title: &str, caption: String, stem: &str| FigureSection {
+        id: id.into(),
+        title: title.into(),
+        caption,
+        stems: vec![stem.into()],
+    };
+
+    // Fig 1: tiling of the steady-cracked run.
+    {
+        let tree = full_tree.as_ref().unwrap_or(&dets[1].decomposition);
+        let ang = &scen[1].angle;
+        let mut rects = Vec::new();
+        for (l, level) in tree.levels.iter().enumerate() {
+            for b in level {
+                let x0 = ang[b.start];
+                let x1 = ang[(b.start + b.len).min(ang.len() - 1)];
+                let fill = if b.slow.is_empty() {
+                    Rgb(255, 255, 255)
+                } else {
+                    // skip the palette's grey (index 7)
+                    Rgb::palette(if l >= 7 { l + 1 } else { l })
+                };
+                let label = if level.len() <= 16 {
+                    Some(format!("r{} s{}", b.rank, b.slow.len()))
+                } else {
+                    None
+                };
+                rects.push(Rect {
+                    x0,
+                    x1,
+                    y0: l as f64,
+                    y1: l as f64 + 1.0,
+                    label,
+                    fill,
+                });
+            }
+        }
+        let nbins: usize = tree.levels.iter().map(|l| l.len()).sum();
+        let which = if full_tree.is_some() {
+            "every bin of every level was fitted for this figure"
+        } else {
+            "only the bins that r_0 depends on are fitted at paper scale (pruned fit), so each row shows one bin"
+        };
+        plot::tiling_figure(
+            format!(
+                "mrDMD tiling of steady-cracked: {} levels, {} bins (r = DMD rank, s = slow modes)",
+                tree.levels.len(),
+                nbins
+            ),
+            "snapshot start angle of the damaged gear [°]",
+            "level ℓ (higher = shorter bins, faster slow modes)",
+            rects,
+        )
+        .save(out, "fig01_tiling")?;
+        figs.push(fsec(
+            "fig1",
+            "Figure 1: mrDMD time-frequency tiling",
+            format!(
+                "Each rectangle is one bin of the mrDMD fitted in this run on the steady-cracked signal (delay {}, L = {}; {which}): its horizontal extent is the bin's snapshots (by the angle of their first sample), its row the level, its label the DMD rank and the number of slow modes kept; white bins kept no slow mode. \
+                 Level ℓ halves the bins of level ℓ − 1, so deeper rows resolve faster dynamics over shorter windows, as in the paper's figure 1.",
+                cfg.delay, cfg.max_level
+            ),
+            "fig01_tiling",
+        ));
+    }
+
+    // Figs 4-8: signals.
+    let sig_panel = |s: &Scenario, title: String| {
+        let (lo, hi) = (s.angle[0], s.angle[s.angle.len() - 1]);
+        crack_lines(
+            Panel::new(title)
+                .x_unit(XUnit::Degrees)
+                .y_label("ẍ")
+                .line_color(
+                    s.angle.clone(),
+                    s.acc.clone(),
+                    "",
+                    if s.cracked { Rgb::RED } else { Rgb::BLUE },
+                ),
+            if s.cracked { lo } else { f64::INFINITY },
+            hi,
+        )
+    };
+    Figure::new()
+        .title("Steady load: acceleration of the gear pair")
+        .panel(sig_panel(&scen[0], "healthy".into()))
+        .panel(sig_panel(&scen[1], "cracked (severity 0.13)".into()))
+        .save(out, "fig04_steady")?;
+    figs.push(fsec("fig4", "Figure 4: steady-load signals", "The simulated acceleration under steady load for the healthy and the cracked gear over the three revolutions (40201 samples), with the crack angles marked. The crack's short stiffness drop is hard to see by eye in the raw signal.".into(), "fig04_steady"));
+    {
+        let mut fig = Figure::new().title("Turbulent wind and the force F_var it produces");
+        for s in [&scen[2], &scen[4]] {
+            if let (Some(w), Some(f)) = (&s.wind, &s.force) {
+                let n = s.t.len().min(w.len());
+                fig = fig.panel(
+                    Panel::new(format!("{}: hub wind", s.load))
+                        .x_label("time [s]")
+                        .y_label("wind [m/s]")
+                        .line_color(s.t[..n].to_vec(), w[..n].to_vec(), "", Rgb::GREEN),
+                );
+                let m = s.t.len().min(f.len());
+                fig = fig.panel(
+                    Panel::new(format!("{}: F_var", s.load))
+                        .x_label("time [s]")
+                        .y_label("F_var")
+                        .line_color(s.t[..m].to_vec(), f[..m].to_vec(), "", Rgb::PURPLE),
+                );
+            }
+        }
+        fig.save(out, "fig05_wind")?;
+        figs.push(fsec("fig5", "Figure 5: wind and external force", "Kaimal turbulent hub wind (class A, seed 0) at 5 and 13 m/s and the force F_var derived from the NREL 5-MW high-speed-shaft torque. F_var is of the order of, or larger than, the mean force F_m = 0.1, so it dominates the signals of figures 6 and 7.".into(), "fig05_wind"));
+    }
+    for (stem, id, k, load) in [
+        ("fig06_wind5", "fig6", 2usize, "5 m/s"),
+        ("fig07_wind13", "fig7", 4usize, "13 m/s"),
+    ] {
+        Figure::new()
+            .title(format!("Wind {load}: acceleration of the gear pair"))
+            .panel(sig_panel(&scen[k], "healthy".into()))
+            .panel(sig_panel(&scen[k + 1], "cracked (severity 0.13)".into()))
+            .save(out, stem)?;
+        figs.push(fsec(id, &format!("Figure {}: signals at {load}", &id[3..]), format!("The acceleration at a mean wind of {load} for the healthy and the cracked gear, crack angles marked. The turbulent load modulates the signal and the gears rattle through the backlash, which masks the crack."), stem));
+    }
+    {
+        let mut fig = Figure::new().title("Cracked minus healthy acceleration");
+        for k in [0usize, 2, 4] {
+            let (h, c) = (&scen[k], &scen[k + 1]);
+            let diff: Vec<f64> = c.acc.iter().zip(&h.acc).map(|(a, b)| a - b).collect();
+            let hi = c.angle[c.angle.len() - 1];
+            fig = fig.panel(crack_lines(
+                Panel::new(c.load)
+                    .x_unit(XUnit::Degrees)
+                    .y_label("Δẍ")
+                    .line_color(c.angle.clone(), diff, "", Rgb::BLACK),
+                c.angle[0],
+                hi,
+            ));
+        }
+        fig.save(out, "fig08_difference")?;
+        figs.push(fsec("fig8", "Figure 8: effect of the crack", "The difference between the cracked and the healthy acceleration for each load (same wind seed). Under steady load it is an impulse response at every crack hit; with wind the backlash makes the difference spread over the whole record, so the crack is not a simple additive signature.".into(), "fig08_difference"));
+    }
+
+    // Fig 9: spectra.
+    {
+        let mut fig = Figure::new().title("FFT amplitude spectra (mesh harmonics marked)");
+        let fmax = 6.0 / super::baseline::DEFAULT_MESH_PERIOD / gearsim::model::OUTPUT_STEP;
+        for (k, s) in scen.iter().enumerate() {
+            let b = &base[k];
+            let nz = b.freq.partition_point(|&f| f <= fmax).max(2);
+            let mut p = Panel::new(s.name)
+                .x_label("frequency [cycles per time unit]")
+                .y_label("amplitude")
+                .log_y(true)
+                .line_color(
+                    b.freq[..nz].to_vec(),
+                    b.spectrum[..nz].iter().map(|v| v.max(1e-12)).collect(),
+                    "",
+                    Rgb::BLUE,
+                );
+            for &(o, f, _) in &b.harmonics {
+                p = p.vline(
+                    f,
+                    if o == 1 {
+                        "Ω_mesh".to_string()
+                    } else {
+                        format!("{o}Ω")
+                    },
+                    Rgb::RED,
+                );
+            }
+            fig = fig.panel(p);
+        }
+        fig.size(1200, 240).save(out, "fig09_spectra")?;
+        figs.push(fsec("fig9", "Figure 9: spectra", "The one-sided amplitude spectra of the six signals up to six times the mesh frequency, the mesh frequency and its harmonics marked in red. The crack adds weak sidebands at multiples of the revolution frequency (1/16 of the mesh frequency) around the harmonics; the summary table gives their measured energy ratio.".into(), "fig09_spectra"));
+    }
+    // Figs 10-11: TSA amplitude and phase.
+    for (stem, id, what) in [
+        ("fig10_tsa_amplitude", "fig10", "amplitude"),
+        ("fig11_tsa_phase", "fig11", "phase"),
+    ] {
+        let mut fig =
+            Figure::new().title(format!("TSA over the mesh period: instantaneous {what}"));
+        for (k, s) in scen.iter().enumerate() {
+            let b = &base[k];
+            let y = if what == "amplitude" {
+                b.tsa_amp.clone()
+            } else {
+                b.tsa_phase.clone()
+            };
+            fig = fig.panel(
+                Panel::new(s.name)
+                    .x_unit(XUnit::Degrees)
+                    .y_label(if what == "amplitude" {
+                        "|H|"
+                    } else {
+                        "phase [rad]"
+                    })
+                    .line_color(b.tsa_x.clone(), y, "", Rgb::palette(k)),
+            );
+        }
+        fig.size(1200, 200).save(out, stem)?;
+        figs.push(fsec(id, &format!("Figure {}: TSA {what}", &id[3..]), format!("The Hilbert {what} of the time-synchronous average over one mesh period (4π time units, 837.76 samples; the paper's T_r = 2 contradicts its own model) for the six scenarios. Averaging over all mesh periods spreads the once-per-revolution crack over the whole average, so healthy and cracked averages look alike."), stem));
+    }
+    // Figs 12-13: IMFs and IMF-1 envelope.
+    {
+        let s = &scen[1];
+        let b = &base[1];
+        let mut fig = Figure::new()
+            .title("EMD of steady-cracked: first IMFs")
+            .size(1200, 180);
+        for (i, imf) in b.imfs.iter().enumerate() {
+            fig = fig.panel(crack_lines(
+                Panel::new(format!("IMF {}", i + 1))
+                    .x_unit(XUnit::Degrees)
+                    .line_color(s.angle.clone(), imf.clone(), "", Rgb::palette(i)),
+                s.angle[0],
+                s.angle[s.angle.len() - 1],
+            ));
+        }
+        fig.save(out, "fig12_imfs")?;
+        figs.push(fsec("fig12", "Figure 12: IMFs", "The first intrinsic mode functions of the EMD (PyEMD defaults) of the steady-load cracked signal, crack angles marked. IMF 1 holds the fastest oscillations, where a short stiffness drop would show first.".into(), "fig12_imfs"));
+        let mut fig = Figure::new()
+            .title("Instantaneous amplitude of IMF 1")
+            .size(1200, 200);
+        for (k, s) in scen.iter().enumerate() {
+            fig = fig.panel(crack_lines(
+                Panel::new(s.name)
+                    .x_unit(XUnit::Degrees)
+                    .y_label("|H(IMF 1)|")
+                    .line_color(
+                        s.angle.clone(),
+                        base[k].imf1_env.clone(),
+                        "",
+                        Rgb::palette(k),
+                    ),
+                s.angle[0],
+                s.angle[s.angle.len() - 1],
+            ));
+        }
+        fig.save(out, "fig13_imf1_envelope")?;
+        figs.push(fsec("fig13", "Figure 13: IMF-1 envelope", "The Hilbert amplitude of IMF 1 for the six scenarios, crack angles marked in red. The summary table gives the measured ratio of its largest value near the crack angles to its largest value elsewhere; that criterion looks for bursts, so where the crack shows as a dip of the IMF-1 envelope (mode mixing: the crack transient moves to another IMF) it does not count as standing out.".into(), "fig13_imf1_envelope"));
+    }
+    // Figs 14-17: mrDMD residuals and envelopes.
+    let res_angle = |k: usize, len: usize| scen[k].angle[..len].to_vec();
+    for (stem, id, k) in [
+        ("fig14_residual_steady", "fig14", 0usize),
+        ("fig15_residual_wind5", "fig15", 2),
+        ("fig16_residual_wind13", "fig16", 4),
+    ] {
+        let mut fig = Figure::new()
+            .title(format!(
+                "mrDMD residual r_0 and its envelope, {} (delay {}, L = {})",
+                scen[k].load, cfg.delay, cfg.max_level
+            ))
+            .size(1200, 220);
+        for j in [k, k + 1] {
+            let d = &dets[j];
+            let x = res_angle(j, d.residual.len());
+            let (lo, hi) = (x[0], x[x.len() - 1]);
+            fig = fig.panel(crack_lines(
+                Panel::new(format!("{}: r_0", scen[j].name))
+                    .x_unit(XUnit::Degrees)
+                    .y_label("r_0")
+                    .line_color(x.clone(), d.residual.clone(), "", Rgb::BLUE),
+                lo,
+                hi,
+            ));
+            fig = fig.panel(crack_lines(
+                Panel::new(format!("{}: |H(r_0)|", scen[j].name))
+                    .x_unit(XUnit::Degrees)
+                    .y_label("|H(r_0)|")
+                    .line_color(x, d.amplitude.clone(), "", Rgb::ORANGE),
+                lo,
+                hi,
+            ));
+        }
+        fig.save(out, stem)?;
+        figs.push(fsec(id, &format!("Figure {}: mrDMD residual, {}", &id[3..], scen[k].load), format!("The residual r_0 (the first delay snapshot minus the mrDMD reconstruction of its slow modes) and its Hilbert amplitude for the healthy and the cracked gear under {}, crack angles inside r_0 marked. The damage shows as a localised burst of the envelope at the crack angle when it stands out; the summary table gives the measured ratio.", scen[k].load), stem));
+    }
+    {
+        let mut fig = Figure::new()
+            .title("Squared instantaneous amplitude |H(r_0)|² of the cracked signals")
+            .size(1200, 220);
+        for k in [1usize, 3, 5] {
+            let d = &dets[k];
+            let x = res_angle(k, d.residual.len());
+            let (lo, hi) = (x[0], x[x.len() - 1]);
+            fig = fig.panel(crack_lines(
+                Panel::new(scen[k].name)
+                    .x_unit(XUnit::Degrees)
+                    .y_label("|H(r_0)|²")
+                    .line_color(x, d.squared_amplitude.clone(), "", Rgb::RED),
+                lo,
+                hi,
+            ));
+        }
+        fig.save(out, "fig17_squared_amplitude")?;
+        figs.push(fsec("fig17", "Figure 17: squared envelope", "The squared Hilbert amplitude of r_0 for the three cracked scenarios. Squaring emphasises the largest bursts against the background, which makes a crack hit easier to pick out.".into(), "fig17_squared_amplitude"));
+    }
+    // Fig 18: counter-example.
+    {
+        let mut fig = Figure::new()
+            .title(format!(
+                "Too shallow: mrDMD with L = {} (counter-example)",
+                cfg.counter_level
+            ))
+            .size(1200, 220);
+        for (name, d) in &counter {
+            let k = scen.iter().position(|s| s.name == *name).unwrap_or(0);
+            let x = res_angle(k, d.residual.len());
+            let (lo, hi) = (x[0], x[x.len() - 1]);
+            fig = fig.panel(crack_lines(
+                Panel::new(format!("{name}: |H(r_0)|, L = {}", cfg.counter_level))
+                    .x_unit(XUnit::Degrees)
+                    .y_label("|H(r_0)|")
+                    .line_color(x, d.amplitude.clone(), "", Rgb::PURPLE),
+                lo,
+                hi,
+            ));
+        }
+        fig.save(out, "fig18_shallow")?;
+        figs.push(fsec("fig18", "Figure 18: too few levels", format!("The envelope of r_0 for the cracked signals when the mrDMD stops at level {} instead of {}: the slow modes of too few, too long bins leave much of the mesh vibration in the residual. Compare the measured ratios in the summary table with those at L = {}.", cfg.counter_level, cfg.max_level, cfg.max_level), "fig18_shallow"));
+    }
+
+    // 5. summary
+    progress.stage("report");
+    say("writing the report");
+    let mut rows = Vec::new();
+    let mut summary_json = Vec::new();
+    for (k, s) in scen.iter().enumerate() {
+        let b = &base[k];
+        let d = &dets[k];
+        let l_mrdmd = localisation(&scen[k].angle[..d.amplitude.len()], &d.amplitude);
+        let l_counter = counter
+            .iter()
+            .find(|(n, _)| *n == s.name)
+            .and_then(|(_, c)| localisation(&scen[k].angle[..c.amplitude.len()], &c.amplitude));
+        let l_emd = localisation(&s.angle, &b.imf1_env);
+        let l_tsa = localisation(&b.tsa_res_angle, &b.tsa_res_env);
+        let fft = if s.cracked {
+            let href = base[k - 1].ser;
+            let r = b.ser / href;
+            format!(
+                "SER {:.3} = {:.2} × healthy: {}",
+                b.ser,
+                r,
+                if r > STANDS_OUT_RATIO {
+                    "stands out"
+                } else {
+                    "does not stand out"
+                }
+            )
+        } else {
+            format!("SER {:.3} (reference)", b.ser)
+        };
+        rows.push(vec![
+            s.name.to_string(),
+            fft,
+            fmt_ratio(l_tsa, s.cracked),
+            fmt_ratio(l_emd, s.cracked),
+            fmt_ratio(l_mrdmd, s.cracked),
+            if s.cracked {
+                fmt_ratio(l_counter, true)
+            } else {
+                "—".into()
+            },
+        ]);
+        summary_json.push(json!({
+            "scenario": s.name,
+            "cracked": s.cracked,
+            "fft_sideband_ratio": b.ser,
+            "tsa_residual_ratio": l_tsa.map(|l| l.ratio),
+            "emd_imf1_ratio": l_emd.map(|l| l.ratio),
+            "mrdmd_ratio": l_mrdmd.map(|l| l.ratio),
+            "mrdmd_peak_angle": l_mrdmd.map(|l| l.peak_angle),
+            "mrdmd_counter_ratio": l_counter.map(|l| l.ratio),
+            "mrdmd_seconds": d.mrdmd_time.as_secs_f64(),
+        }));
+    }
+    let mut report = Report {
+        title: "gearscope demo: mrDMD damage detection, the paper's simulation study".into(),
+        intro: vec![
+            "This page was generated by `gearscope demo`. It simulates the spur-gear pair of the paper (steady load and turbulent wind at 5 and 13 m/s, healthy and with a cracked tooth of severity 0.13 hitting at 67, 427 and 787 degrees of the damaged gear), runs the classical baselines and the mrDMD residual pipeline (Algorithm 2), and regenerates the figures of the simulation study.".into(),
+            format!("Summary criterion: for an envelope over the gear angle, ρ = (largest value within [a − 5°, a + 10°] of a crack angle a) / (largest value elsewhere); the damage stands out when ρ > {STANDS_OUT_RATIO}. Healthy rows use the same windows as a control. FFT: SER = sideband amplitudes at the mesh harmonics ± 1..3 revolution orders over the harmonic amplitudes; it stands out when the cracked SER exceeds the healthy one of the same load by a factor > {STANDS_OUT_RATIO}."),
+        ],
+        notes: vec![
+            cfg.note.clone(),
+            "Not generated yet: the modal analysis of figure 19 (first modes of levels 1, 5, 8 with their |ω|) and the per-level components and partial reconstruction of figures 25-26.".into(),
+        ],
+        tables: Vec::new(),
+        figures: figs,
+    };
+    report.tables.push(Table {
+        caption: "Summary: does the damage stand out? (measured in this run)".into(),
+        header: [
+            "scenario",
+            "FFT (sidebands)",
+            "TSA residual envelope",
+            "EMD IMF-1 envelope",
+            &format!("mrDMD |H(r_0)|, L = {}", cfg.max_level),
+            &format!("mrDMD, L = {}", cfg.counter_level),
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect(),
+        rows,
+    });
+    let p = |a: &str, b: String| vec![a.to_string(), b];
+    report.tables.push(Table {
+        caption: "Parameters".into(),
+        header: vec!["parameter".into(), "value".into()],
+        rows: vec![
+            p("configuration", cfg.mode.to_string()),
+            p("mrDMD engine", cfg.engine.to_string()),
+            p(
+                "samples simulated",
+                format!(
+                    "{} (Δt = {})",
+                    scen[0].acc.len(),
+                    gearsim::model::OUTPUT_STEP
+                ),
+            ),
+            p("samples analysed by the mrDMD", cfg.window.to_string()),
+            p("delay d", cfg.delay.to_string()),
+            p("snapshots n − d", (cfg.window - cfg.delay).to_string()),
+            p("max level L", cfg.max_level.to_string()),
+            p("counter-example level", cfg.counter_level.to_string()),
+            p(
+                "max cycles, SVD rank, modes",
+                "1, optimal hard threshold, projected".into(),
+            ),
+            p("residual analysed", "r_0".into()),
+            p(
+                "TSA period",
+                format!(
+                    "mesh period {:.3} samples",
+                    super::baseline::DEFAULT_MESH_PERIOD
+                ),
+            ),
+            p("EMD", "PyEMD defaults".into()),
+        ],
+    });
+    let mut trows: Vec<Vec<String>> = progress
+        .timings()
+        .iter()
+        .map(|t| vec![t.name.clone(), format!("{:.2}", t.seconds)])
+        .collect();
+    for (k, d) in dets.iter().enumerate() {
+        trows.push(vec![
+            format!("  mrDMD of {}", scen[k].name),
+            format!("{:.2}", d.mrdmd_time.as_secs_f64()),
+        ]);
+    }
+    trows.push(vec![
+        "total until the report".into(),
+        format!("{:.2}", start.elapsed().as_secs_f64()),
+    ]);
+    report.tables.push(Table {
+        caption: "Run times (wall clock, seconds)".into(),
+        header: vec!["stage".into(), "seconds".into()],
+        rows: trows,
+    });
+    report.write(out.join("index.html"))?;
+    let timings = progress.finish();
+    io::write_json(
+        out.join("summary.json"),
+        &json!({
+            "command": "demo",
+            "mode": cfg.mode,
+            "engine": cfg.engine,
+            "window": cfg.window,
+            "delay": cfg.delay,
+            "max_level": cfg.max_level,
+            "counter_level": cfg.counter_level,
+            "stands_out_ratio": STANDS_OUT_RATIO,
+            "scenarios": summary_json,
+            "timings": timings,
+        }),
+    )?;
+    say(&format!("wrote {}", out.join("index.html").display()));
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn localisation_finds_a_burst_at_the_crack() {
+        let angle: Vec<f64> = (0..3000).map(|i| i as f64 * 0.05).collect();
+        let mut env = vec![1.0; 3000];
+        env[1400] = 5.0; // 70°
+        let l = localisation(&angle, &env).unwrap();
+        assert_eq!(l.cracks, 1);
+        assert!((l.ratio - 5.0).abs() < 1e-12);
+        assert!((l.peak_angle - 70.0).abs() < 1e-9);
+        env[1400] = 1.0;
+        env[200] = 3.0; // 10°: outside
+        let l = localisation(&angle, &env).unwrap();
+        assert!((l.ratio - 1.0 / 3.0).abs() < 1e-12);
+        // No crack angle in range.
+        assert!(localisation(&angle[..1000], &env[..1000]).is_none());
+    }
+
+    #[test]
+    fn default_mode_follows_the_engine_registry() {
+        let c = DemoConfig::choose(false);
+        let hankel = engines::by_name("hankel").is_some();
+        assert_eq!(c.mode == "paper", hankel, "{c:?}");
+        if !hankel {
+            assert!(
+                c.note.contains("hankel"),
+                "the page must say why: {}",
+                c.note
+            );
+        }
+        assert_eq!(DemoConfig::choose(true).mode, "quick");
+        let p = DemoConfig::paper();
+        assert_eq!(
+            (p.window, p.delay, p.max_level, p.counter_level),
+            (40201, 32000, 11, 7)
+        );
+    }
+
+    #[test]
+    fn quick_configuration_keeps_a_crack_hit_in_r0() {
+        let c = DemoConfig::quick("test.");
+        let deg_per_sample =
+            360.0 / (16.0 * 4.0 * std::f64::consts::PI / gearsim::model::OUTPUT_STEP);
+        let r0_end = c.delay as f64 * deg_per_sample;
+        assert!(
+            r0_end > CRACK_ANGLES[0] + CRACK_WIDTH + CRACK_MARGIN,
+            "r_0 ends at {r0_end}°"
+        );
+        assert!(c.delay < c.window);
+    }
+}

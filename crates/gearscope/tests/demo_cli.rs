@@ -1,0 +1,158 @@
+//! Integration test of `gearscope demo --quick`: every figure file is written,
+//! `index.html` references only files that exist (and no network URL), the
+//! summary is measured and shows the steady-load crack in the mrDMD residual,
+//! and — when Debian's chromium is installed — the page renders in headless
+//! Chromium without console errors (tests/browser/check_page.sh; the
+//! screenshot is kept as `$CARGO_TARGET_DIR/demo-artefacts/screenshot.png`,
+//! or in the system temporary directory).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use gearscope::report::referenced_urls;
+
+const FIGURES: &[&str] = &[
+    "fig01_tiling",
+    "fig04_steady",
+    "fig05_wind",
+    "fig06_wind5",
+    "fig07_wind13",
+    "fig08_difference",
+    "fig09_spectra",
+    "fig10_tsa_amplitude",
+    "fig11_tsa_phase",
+    "fig12_imfs",
+    "fig13_imf1_envelope",
+    "fig14_residual_steady",
+    "fig15_residual_wind5",
+    "fig16_residual_wind13",
+    "fig17_squared_amplitude",
+    "fig18_shallow",
+];
+
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .ancestors()
+        .nth(2)
+        .expect("workspace root")
+        .to_path_buf()
+}
+
+#[test]
+fn quick_demo_writes_a_complete_page() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let out = dir.path().join("demo");
+    let run = Command::new(env!("CARGO_BIN_EXE_gearscope"))
+        .args(["demo", "--quick", "--out"])
+        .arg(&out)
+        .output()
+        .expect("run gearscope");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "demo failed: {stderr}");
+    // a progress line for every stage
+    for stage in [
+        "simulating",
+        "baselines",
+        "mrDMD L = 7",
+        "counter-example",
+        "figures",
+        "report",
+    ] {
+        assert!(
+            stderr.contains(stage),
+            "no progress line for {stage}: {stderr}"
+        );
+    }
+
+    for stem in FIGURES {
+        for ext in ["png", "svg"] {
+            let f = out.join(format!("{stem}.{ext}"));
+            let len = std::fs::metadata(&f).map(|m| m.len()).unwrap_or(0);
+            assert!(len > 1000, "{} missing or tiny ({len} bytes)", f.display());
+        }
+    }
+
+    let html = std::fs::read_to_string(out.join("index.html")).expect("index.html");
+    assert!(
+        html.contains("quick"),
+        "the page must say it is the quick configuration"
+    );
+    assert!(!html.contains("<script"), "the page must have no scripts");
+    let urls = referenced_urls(&html);
+    let mut images = 0;
+    for u in &urls {
+        assert!(
+            !u.contains("://"),
+            "network or absolute URL in the page: {u}"
+        );
+        if u.starts_with('#') || u.starts_with("data:") {
+            continue;
+        }
+        assert!(
+            out.join(u).is_file(),
+            "index.html references a missing file {u}"
+        );
+        images += u.ends_with(".png") as usize;
+    }
+    assert_eq!(images, FIGURES.len(), "one PNG per figure");
+    for stem in FIGURES {
+        assert!(
+            html.contains(&format!("src=\"{stem}.png\"")),
+            "{stem} not on the page"
+        );
+    }
+    for heading in [
+        "Summary: does the damage stand out?",
+        "Parameters",
+        "Run times",
+    ] {
+        assert!(html.contains(heading), "no table {heading:?}");
+    }
+
+    // The summary is measured: the steady-load crack stands out in the mrDMD
+    // residual envelope near 67–72° and the healthy control does not.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["mode"], "quick");
+    let scen = summary["scenarios"].as_array().unwrap();
+    assert_eq!(scen.len(), 6);
+    let get = |name: &str| scen.iter().find(|s| s["scenario"] == name).unwrap().clone();
+    let cracked = get("steady-cracked");
+    let healthy = get("steady-healthy");
+    let ratio = summary["stands_out_ratio"].as_f64().unwrap();
+    let rc = cracked["mrdmd_ratio"].as_f64().unwrap();
+    let rh = healthy["mrdmd_ratio"].as_f64().unwrap();
+    assert!(rc > ratio, "steady crack does not stand out: ρ = {rc}");
+    assert!(rh < ratio, "healthy control flagged: ρ = {rh}");
+    let peak = cracked["mrdmd_peak_angle"].as_f64().unwrap();
+    assert!((62.0..=77.0).contains(&peak), "peak at {peak}°");
+    // Every run time is recorded.
+    let stages = summary["timings"]["stages"].as_array().unwrap();
+    assert!(stages.len() >= 6, "{stages:?}");
+
+    // Headless Chromium, when installed.
+    let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
+    if !Path::new(&chromium).exists() {
+        eprintln!("skipping the browser check: {chromium} not found (apt-get install -y chromium)");
+        return;
+    }
+    let artefacts = std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(std::env::temp_dir)
+        .join("demo-artefacts");
+    std::fs::create_dir_all(&artefacts).unwrap();
+    let shot = artefacts.join("screenshot.png");
+    let check = Command::new("bash")
+        .arg(workspace_root().join("tests/browser/check_page.sh"))
+        .arg(out.join("index.html"))
+        .arg(&shot)
+        .output()
+        .expect("run check_page.sh");
+    assert!(
+        check.status.success(),
+        "browser check failed: {}{}",
+        String::from_utf8_lossy(&check.stdout),
+        String::from_utf8_lossy(&check.stderr)
+    );
+    assert!(std::fs::metadata(&shot).unwrap().len() > 20_000);
+}
