@@ -18,6 +18,15 @@ step() { printf '\n== %s\n' "$*"; }
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
+step "headless Chromium for the report check (Debian's chromium package)"
+if ! command -v chromium >/dev/null 2>&1; then
+  if command -v apt-get >/dev/null 2>&1; then
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+  fi
+fi
+command -v chromium >/dev/null 2>&1 || { echo "chromium is needed for the report test (apt-get install chromium)" >&2; exit 1; }
+export GEARSCOPE_REQUIRE_BROWSER=1
+
 step "cargo test (release; the Python extension is built separately below)"
 cargo build --release -p gearscope --bins
 cargo test --release --workspace --exclude gearscope-py

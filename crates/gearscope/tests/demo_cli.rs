@@ -133,12 +133,19 @@ fn quick_demo_writes_a_complete_page() {
     // Headless Chromium, when installed.
     let chromium = std::env::var("CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
     if !Path::new(&chromium).exists() {
+        // scripts/test.sh installs chromium and sets GEARSCOPE_REQUIRE_BROWSER
+        assert!(
+            std::env::var_os("GEARSCOPE_REQUIRE_BROWSER").is_none(),
+            "{chromium} not found, but the browser check is required"
+        );
         eprintln!("skipping the browser check: {chromium} not found (apt-get install -y chromium)");
         return;
     }
-    let artefacts = std::env::var_os("CARGO_TARGET_DIR")
+    // the screenshot is kept as a test artefact
+    let artefacts = std::env::var_os("GEARSCOPE_ARTEFACTS")
+        .or_else(|| std::env::var_os("CARGO_TARGET_DIR"))
         .map(PathBuf::from)
-        .unwrap_or_else(std::env::temp_dir)
+        .unwrap_or_else(|| workspace_root().join("target"))
         .join("demo-artefacts");
     std::fs::create_dir_all(&artefacts).unwrap();
     let shot = artefacts.join("screenshot.png");
