@@ -611,13 +611,15 @@ fn log_tick(v: f64) -> String {
             k => format!("1e{k}"),
         }
     } else {
-        lin_tick(10f64.powf(v))
+        lin_tick(10f64.powf(v), 0.0)
     }
 }
 
-fn lin_tick(v: f64) -> String {
+/// A tick label; values within `1e-9` of the axis span of zero are rounding
+/// noise of the tick arithmetic and print as `0`.
+fn lin_tick(v: f64, span: f64) -> String {
     let a = v.abs();
-    if v == 0.0 {
+    if v == 0.0 || a <= 1e-9 * span.abs() {
         "0".into()
     } else if !(1e-3..1e5).contains(&a) {
         format!("{v:.2e}")
@@ -705,9 +707,10 @@ fn draw_panel<DB: DrawingBackend>(
         .build_cartesian_2d(x0..x1, y0..y1)?;
     // Log panels spanning two decades or more label only the decades.
     let decades_only = log && (y1 - y0) >= 2.0;
+    let (x_span, y_span) = (x1 - x0, y1 - y0);
     let ylab = move |v: &f64| {
         if !log {
-            lin_tick(*v)
+            lin_tick(*v, y_span)
         } else if decades_only && (*v - v.round()).abs() > 1e-9 {
             String::new()
         } else {
@@ -720,7 +723,7 @@ fn draw_panel<DB: DrawingBackend>(
         .y_desc(p.y_label.as_str())
         .axis_desc_style(("sans-serif", 15))
         .label_style(("sans-serif", 13))
-        .x_label_formatter(&|v| lin_tick(*v))
+        .x_label_formatter(&|v| lin_tick(*v, x_span))
         .y_label_formatter(&ylab)
         .light_line_style(RGBColor(235, 235, 235))
         .bold_line_style(RGBColor(215, 215, 215))
@@ -857,11 +860,13 @@ mod tests {
     fn tick_formatting() {
         assert_eq!(log_tick(-3.0), "1e-3");
         assert_eq!(log_tick(0.0), "1");
-        assert_eq!(lin_tick(0.0), "0");
-        assert_eq!(lin_tick(1250.0), "1250");
-        assert_eq!(lin_tick(0.015), "0.015");
-        assert_eq!(lin_tick(2.5e-6), "2.50e-6");
-        assert_eq!(lin_tick(787.0), "787");
+        assert_eq!(lin_tick(0.0, 1.0), "0");
+        assert_eq!(lin_tick(1250.0, 1.0), "1250");
+        assert_eq!(lin_tick(0.015, 1.0), "0.015");
+        assert_eq!(lin_tick(2.5e-6, 1e-5), "2.50e-6");
+        assert_eq!(lin_tick(787.0, 1.0), "787");
+        // rounding noise of a tick at zero on a ±0.025 axis
+        assert_eq!(lin_tick(3.47e-18, 0.05), "0");
     }
 
     #[test]
