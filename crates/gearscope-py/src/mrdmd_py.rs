@@ -3,7 +3,7 @@
 //! become `ValueError`.
 use gearscope::pipeline::{self, DetectOptions};
 use mrdmd::{
-    c64, Decomposition, Dmd, DmdOptions, ModeKind, Mrdmd, MrdmdOptions, Rank, Request,
+    BinSummary, Decomposition, Dmd, DmdOptions, ModeKind, Mrdmd, MrdmdOptions, Rank, Request,
     TimeDelayMrdmd,
 };
 use numpy::ndarray::Array2;
@@ -80,7 +80,7 @@ fn dmd<'py>(
     Ok(d)
 }
 
-fn bin_dict<'py>(py: Python<'py>, b: &mrdmd::BinSummary) -> PyResult<Bound<'py, PyDict>> {
+fn bin_dict<'py>(py: Python<'py>, b: &BinSummary) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("level", b.level)?;
     d.set_item("index", b.index)?;
@@ -136,18 +136,7 @@ fn mrdmd_fit<'py>(
     for bins in fit.levels() {
         let l = PyList::empty(py);
         for b in bins {
-            let bd = PyDict::new(py);
-            bd.set_item("level", b.level)?;
-            bd.set_item("index", b.index)?;
-            bd.set_item("start", b.start)?;
-            bd.set_item("len", b.len)?;
-            bd.set_item("rank", b.dmd.rank())?;
-            bd.set_item("eigs", b.dmd.eigenvalues().to_vec().into_pyarray(py))?;
-            let slow: Vec<c64> = b.slow.iter().map(|&k| b.dmd.eigenvalues()[k]).collect();
-            bd.set_item("slow_eigs", slow.into_pyarray(py))?;
-            let amps: Vec<c64> = b.slow.iter().map(|&k| b.dmd.amplitudes()[k]).collect();
-            bd.set_item("slow_amplitudes", amps.into_pyarray(py))?;
-            l.append(bd)?;
+            l.append(bin_dict(py, &BinSummary::from_bin(b, false))?)?;
         }
         levels.append(l)?;
     }

@@ -11,7 +11,7 @@ use faer::{c64, Mat};
 
 use crate::error::{Error, Result};
 use crate::hankel::{check_signal, embedding_shape, hankel};
-use crate::mrdmd::{Mrdmd, MrdmdOptions};
+use crate::mrdmd::{Bin, Mrdmd, MrdmdOptions};
 
 /// What the caller needs.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -63,6 +63,24 @@ pub struct BinSummary {
 }
 
 impl BinSummary {
+    /// The summary of a fitted [`Bin`]; the slow modes are copied when `modes`.
+    pub fn from_bin(b: &Bin, modes: bool) -> BinSummary {
+        BinSummary {
+            level: b.level,
+            index: b.index,
+            start: b.start,
+            len: b.len,
+            rank: b.dmd.rank(),
+            eigenvalues: b.dmd.eigenvalues().to_vec(),
+            slow: b.slow.clone(),
+            slow_amplitudes: b.slow.iter().map(|&k| b.dmd.amplitudes()[k]).collect(),
+            slow_modes: modes.then(|| {
+                let phi = b.dmd.modes();
+                Mat::from_fn(phi.nrows(), b.slow.len(), |r, c| phi[(r, b.slow[c])])
+            }),
+        }
+    }
+
     /// The slow eigenvalues.
     pub fn slow_eigenvalues(&self) -> Vec<c64> {
         self.slow.iter().map(|&k| self.eigenvalues[k]).collect()
@@ -157,20 +175,7 @@ impl TimeDelayMrdmd for DenseEngine {
             .iter()
             .map(|bins| {
                 bins.iter()
-                    .map(|b| BinSummary {
-                        level: b.level,
-                        index: b.index,
-                        start: b.start,
-                        len: b.len,
-                        rank: b.dmd.rank(),
-                        eigenvalues: b.dmd.eigenvalues().to_vec(),
-                        slow: b.slow.clone(),
-                        slow_amplitudes: b.slow.iter().map(|&k| b.dmd.amplitudes()[k]).collect(),
-                        slow_modes: request.modes.then(|| {
-                            let modes = b.dmd.modes();
-                            Mat::from_fn(modes.nrows(), b.slow.len(), |r, c| modes[(r, b.slow[c])])
-                        }),
-                    })
+                    .map(|b| BinSummary::from_bin(b, request.modes))
                     .collect()
             })
             .collect();
