@@ -69,7 +69,7 @@ pub struct DemoArgs {
     /// Output directory (created if needed); the report is DIR/index.html.
     #[arg(long, default_value = "gearscope-demo")]
     pub out: PathBuf,
-    /// Reduced configuration for a fast look (first 6000 samples, delay 4800, L = 7, dense engine; under a minute).
+    /// Reduced configuration for a fast look (first 6000 samples, delay 4800, L = 7, dense engine; about 1.5 min on 2 shared cores).
     /// Without it the paper configuration runs when the hankel engine exists (about 8 minutes per signal, 9 signals, on 2 cores).
     #[arg(long)]
     pub quick: bool,
@@ -272,6 +272,12 @@ pub struct FirstMode {
     pub mode_re: Vec<f64>,
 }
 
+/// The first time bin (the one starting at snapshot 0) of `level`, whose
+/// modes give `p_0^l` (paper §4.2); `None` when the level was not fitted.
+fn first_bin(dec: &mrdmd::Decomposition, level: usize) -> Option<&mrdmd::BinSummary> {
+    dec.levels.get(level)?.iter().find(|b| b.start == 0)
+}
+
 /// The "first mode" of figure 19 for `level` of `dec`: among the slow modes
 /// of the level's first bin, the one with the largest contribution
 /// `|b_k| ‖φ_k‖` to `p_0^l` (the engines' eigenvalue order is the
@@ -279,7 +285,7 @@ pub struct FirstMode {
 /// contributions and equal `Re φ`, the one with `Im ω ≥ 0`). `None` when the
 /// level was not fitted, kept no slow mode or carries no modes.
 pub fn first_mode(dec: &mrdmd::Decomposition, level: usize, dt: f64) -> Option<FirstMode> {
-    let bin = dec.levels.get(level)?.iter().find(|b| b.start == 0)?;
+    let bin = first_bin(dec, level)?;
     let modes = bin.slow_modes.as_ref()?;
     if bin.slow.is_empty() || modes.ncols() != bin.slow.len() {
         return None;
@@ -325,6 +331,9 @@ struct Modal {
 /// fitted by [`detect_modal`]:
 /// * 19: `Re φ` of the first mode ([`first_mode`]) of the first bin of the
 ///   levels `cfg.mode_levels`, cracked and healthy, with `|ω| = |ln λ| / Δt`;
+///   a requested level whose first bin kept no slow mode (the rule
+///   `|ln λ| < 2π · max_cycles / n`) has no first mode: its panel says why,
+///   and the nearest level that has one is added;
 /// * 25: the components `p_0^l` (`l = 0..=L`) of the cracked run;
 /// * 26: the partial reconstruction `y_0^{0..c} = Σ_{l=0}^{c} p_0^l`
 ///   (`c = cfg.counter_level`; the paper's `y_0^{1-8}`, its first eight
@@ -338,8 +347,9 @@ fn modal_figures(
     scen: &[Scenario],
     dets: &[pipeline::Detection],
     counter: &[(&str, pipeline::Detection)],
-    dt: f64,
+    opts: &DetectOptions,
 ) -> anyhow::Result<Modal> {
+    let (dt, max_cycles) = (opts.dt, opts.max_cycles);
     let find = |cracked: bool| {
         scen.iter()
             .position(|s| s.load == MODAL_LOAD && s.cracked == cracked)
@@ -363,21 +373,94 @@ fn modal_figures(
         .size(1200, 220);
     // per shown level: (level, |ω| cracked, |ω| healthy, correlation of Re φ)
     let mut shown: Vec<(usize, f64, Option<f64>, Option<f64>)> = Vec::new();
-    for &l in &cfg.mode_levels {
+    let list = |v: &[usize]| {
+        v.iter()
+            .map(|l| l.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    // Under the slow-mode rule |ln λ| < 2π · max_cycles / n (PyDMD; mrdmd
+    // crate `slow_mode_indices`), a bin of n snapshots keeps the modes with
+    // |ω| = |ln λ| / Δt < 2π · max_cycles / (n Δt); a level's first bin may
+    // keep none, and then the level has no first mode and p_0^l = 0.
+    let bound = |n: usize| 2.0 * std::f64::consts::PI * max_cycles / (n as f64 * dt);
+    let rule = if max_cycles == 1.0 {
+        "2π/(n Δt)".to_string()
+    } else {
+        format!("2π·{max_cycles}/(n Δt)")
+    };
+    // why the cracked run has no first mode at level l
+    let none_with = |n: usize| format!("none with |ω| < {rule} = {:.4}", bound(n));
+    let why_none = |l: usize| match first_bin(dc, l) {
+        None if l >= levels => format!(
+            "not fitted (the tree has levels 0 … {})",
+            levels.saturating_sub(1)
+        ),
+        None => "no first bin was returned".to_string(),
+        Some(b) if b.slow.is_empty() => format!(
+            "its first bin ({} snapshots, rank {}) kept no slow mode ({})",
+            b.len,
+            b.rank,
+            none_with(b.len)
+        ),
+        Some(_) => "the engine returned no slow modes".to_string(),
+    };
+    let has_mode = |l: usize| first_mode(dc, l, dt).is_some();
+    // A requested level without a first mode is shown with the reason, and
+    // the level nearest to it (the shallower on a tie) that has one is added
+    // unless it is already shown.
+    let empty: Vec<usize> = cfg
+        .mode_levels
+        .iter()
+        .copied()
+        .filter(|&l| !has_mode(l))
+        .collect();
+    let mut panel_levels = cfg.mode_levels.to_vec();
+    // (added level, the requested levels it stands in for)
+    let mut added: Vec<(usize, Vec<usize>)> = Vec::new();
+    for &l in &empty {
+        let nearest = (0..levels)
+            .filter(|&m| has_mode(m))
+            .min_by_key(|&m| (m.abs_diff(l), m));
+        if let Some(m) = nearest {
+            if let Some(a) = added.iter_mut().find(|a| a.0 == m) {
+                a.1.push(l);
+            } else if !panel_levels.contains(&m) {
+                panel_levels.push(m);
+                added.push((m, vec![l]));
+            }
+        }
+    }
+    panel_levels.sort_unstable();
+    panel_levels.dedup();
+    let shallowest = (0..levels).find(|&m| has_mode(m));
+    for &l in &panel_levels {
         let mc = first_mode(dc, l, dt);
         let mh = first_mode(dh, l, dt);
         let title = match &mc {
             Some(m) => format!(
-                "level {l}, first bin ({} snapshots, rank {}, {} slow modes): |ω| = {:.4} = {:.3} Ω_mesh (cracked)",
+                "level {l}, first bin ({} snapshots, rank {}, {} slow modes): |ω| = {:.4} = {:.3} Ω_mesh (cracked){}",
                 m.bin_len,
                 m.rank,
                 m.n_slow,
                 m.omega.norm(),
-                m.omega.norm() / omega_mesh
+                m.omega.norm() / omega_mesh,
+                if mh.is_none() { "; healthy: none" } else { "" }
             ),
-            None => format!("level {l}: no slow mode in the first bin (cracked)"),
+            None => format!("level {l}, cracked: {}, so no first mode", why_none(l)),
         };
-        let mut p = Panel::new(title).x_unit(XUnit::Degrees).y_label("Re φ");
+        let title = match added.iter().find(|a| a.0 == l) {
+            Some((_, r)) => format!(
+                "{title} [added for level{} {}]",
+                if r.len() == 1 { "" } else { "s" },
+                list(r)
+            ),
+            None => title,
+        };
+        let mut p = Panel::new(title)
+            .x_unit(XUnit::Degrees)
+            .y_label("Re φ")
+            .x_range(lo, hi);
         if let Some(m) = &mh {
             p = p.line_color(
                 x.clone(),
@@ -403,11 +486,63 @@ fn modal_figures(
         fig = fig.panel(crack_lines(p, lo, hi));
     }
     fig.save(out, "fig19_modes")?;
-    let lv = cfg.mode_levels.map(|l| l.to_string()).join(", ");
+    let lv = list(&cfg.mode_levels);
     let which = if cfg.mode == "paper" {
         "the paper's levels".to_string()
     } else {
-        format!("levels {lv} of the quick 8-level tree, since the paper's 1, 5, 8 do not all exist there")
+        format!(
+            "levels {lv} of the quick {levels}-level tree, since the paper's 1, 5, 8 do not all exist there"
+        )
+    };
+    let empty_txt = if empty.is_empty() {
+        String::new()
+    } else {
+        // every level of the cracked run whose first bin kept no slow mode
+        let no_slow: Vec<usize> = (0..levels)
+            .filter(|&l| first_bin(dc, l).is_some_and(|b| b.slow.is_empty()))
+            .collect();
+        let reasons = match empty.as_slice() {
+            [l] => format!("level {l}: {}", why_none(*l)),
+            _ => format!(
+                "levels {} ({})",
+                list(&empty),
+                empty
+                    .iter()
+                    .map(|&l| format!("level {l}: {}", why_none(l)))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ),
+        };
+        let adds = added
+            .iter()
+            .map(|(m, r)| {
+                format!(
+                    " Level {m}, the level nearest to {} whose first bin has a slow mode{}, is added.",
+                    list(r),
+                    if Some(*m) == shallowest {
+                        " (the shallowest such level)"
+                    } else {
+                        ""
+                    }
+                )
+            })
+            .collect::<String>();
+        format!(
+            "In this run the cracked signal has no first mode at {reasons}, so {} only the reason{}.{adds} ",
+            if empty.len() == 1 {
+                "that panel shows"
+            } else {
+                "those panels show"
+            },
+            if no_slow.iter().any(|l| !empty.contains(l)) {
+                format!(
+                    " (of all its levels, the first bins of levels {} kept no slow mode)",
+                    list(&no_slow)
+                )
+            } else {
+                String::new()
+            },
+        )
     };
     let measured = shown
         .iter()
@@ -427,26 +562,37 @@ fn modal_figures(
         .map(|s| s.0)
         .collect();
     let verdict = format!(
-        "|ω| {} with the level, as the paper finds (deeper levels have shorter bins, so their slow modes may be faster), and {}",
-        if increasing { "grows" } else { "does not grow monotonically" },
-        if alike.len() == shown.len() && !shown.is_empty() {
-            format!("the healthy and cracked first modes are alike (|correlation| ≥ {MODE_ALIKE} at every shown level), as the paper observes")
+        "{}, and {}",
+        if shown.len() < 2 {
+            "|ω| cannot be compared across levels here (fewer than two shown levels have a first mode)"
+        } else if increasing {
+            "|ω| grows with the level, as the paper finds (deeper levels have shorter bins, so their slow modes may be faster)"
+        } else {
+            "|ω| does not grow monotonically with the level, unlike the paper's modes (deeper levels have shorter bins, so their slow modes may be faster, not must)"
+        },
+        if shown.is_empty() {
+            "the healthy and cracked first modes cannot be compared".to_string()
+        } else if alike.len() == shown.len() {
+            format!("the healthy and cracked first modes are alike (|correlation| ≥ {MODE_ALIKE} at every shown level with a first mode), as the paper observes")
         } else if alike.is_empty() {
-            format!("unlike the paper's observation, the healthy and cracked first modes differ at every shown level (|correlation| < {MODE_ALIKE}; the crack and the wind change which slow mode dominates)")
+            format!("unlike the paper's observation, the healthy and cracked first modes differ at every shown level with a first mode (|correlation| < {MODE_ALIKE}; the crack and the wind change which slow mode dominates)")
         } else {
             format!(
-                "the healthy and cracked first modes are alike (|correlation| ≥ {MODE_ALIKE}) only at level {}, unlike the paper's observation for all three",
-                alike.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(", ")
+                "the healthy and cracked first modes are alike (|correlation| ≥ {MODE_ALIKE}) only at {} {}, unlike the paper's observation for all of its levels",
+                if alike.len() == 1 { "level" } else { "levels" },
+                list(&alike)
             )
         }
     );
     sections.push(FigureSection {
         id: "fig19".into(),
-        title: "Figure 19: first modes of levels ".to_string() + &lv,
+        title: format!("Figure 19: first modes of levels {}", list(&panel_levels)),
         caption: format!(
-            "The real part of the first slow mode of the first time bin of levels {lv} ({which}) of the {MODAL_LOAD} runs, cracked (red) and healthy (grey), over the snapshot's d + 1 = {} samples in degrees of the damaged gear; the first mode is the slow mode with the largest contribution |b_k|·‖φ_k‖ to p_0^l (the eigensolver's order is arbitrary), and each panel gives its |ω| = |ln λ|/Δt, the modulus of the paper's ω = ln(λ)/Δt (Algorithm 1) with Δt = {dt} model time units per sample (Ω_mesh = {omega_mesh}). \
-             Measured ({measured}): {verdict}.",
+            "The real part of the first slow mode of the first time bin of levels {} ({which}) of the {MODAL_LOAD} runs, cracked (red) and healthy (grey), over the snapshot's d + 1 = {} samples in degrees of the damaged gear; the first mode is the slow mode with the largest contribution |b_k|·‖φ_k‖ to p_0^l (the eigensolver's order is arbitrary), and each panel gives its |ω| = |ln λ|/Δt, the modulus of the paper's ω = ln(λ)/Δt (Algorithm 1) with Δt = {dt} model time units per sample (Ω_mesh = {omega_mesh}). \
+             {empty_txt}Measured ({}): {verdict}.",
+            list(&panel_levels),
             d + 1,
+            if measured.is_empty() { "no shown level has a first mode".to_string() } else { measured },
         ),
         stems: vec!["fig19_modes".into()],
     });
@@ -468,10 +614,7 @@ fn modal_figures(
     let mut json_levels = Vec::new();
     let mut standing = Vec::new();
     for (l, p) in comps.iter().enumerate() {
-        let bin = dc
-            .levels
-            .get(l)
-            .and_then(|b| b.iter().find(|b| b.start == 0));
+        let bin = first_bin(dc, l);
         let n_slow = bin.map_or(0, |b| b.slow.len());
         let max_abs = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let env = sigproc::instantaneous_amplitude(&sigproc::analytic_signal(p)?);
@@ -481,9 +624,11 @@ fn modal_figures(
         }
         let m = first_mode(dc, l, dt);
         fig = fig.panel(crack_lines(
-            Panel::new(format!(
-                "l = {l}: {n_slow} slow modes, max |p_0^{l}| = {max_abs:.3e}"
-            ))
+            Panel::new(if bin.is_some_and(|b| b.slow.is_empty()) {
+                format!("l = {l}: the first bin kept no slow mode, so p_0^{l} = 0")
+            } else {
+                format!("l = {l}: {n_slow} slow modes, max |p_0^{l}| = {max_abs:.3e}")
+            })
             .x_unit(XUnit::Degrees)
             .y_label(format!("p_0^{l}"))
             .line_color(
@@ -519,18 +664,33 @@ fn modal_figures(
         }));
     }
     fig.save(out, "fig25_components")?;
+    // levels whose first bin kept no slow mode, so that p_0^l = 0
+    let zero_levels: Vec<usize> = (0..levels)
+        .filter(|&l| first_bin(dc, l).is_some_and(|b| b.slow.is_empty()))
+        .collect();
+    let zero_txt = match zero_levels.len() {
+        0 => String::new(),
+        1 => format!(
+            "The first bin of level {} kept no slow mode (a slow mode of a bin of n snapshots needs |ω| < {rule}, and no DMD eigenvalue of that bin met it), so that component is zero. ",
+            zero_levels[0]
+        ),
+        _ => format!(
+            "The first bins of levels {} kept no slow mode (a slow mode of a bin of n snapshots needs |ω| < {rule}, and no DMD eigenvalue of those bins met it), so those components are zero. ",
+            list(&zero_levels)
+        ),
+    };
     sections.push(FigureSection {
         id: "fig25".into(),
         title: "Figure 25: per-level components p_0^l".into(),
         caption: format!(
             "The components p_0^l = Σ_k b_k φ_k of the first time bin of every level l = 0 … {} of {} (the paper's equation for p_0^l, §4.2; the paper shows them for the experimental gearbox, here for the simulated {MODAL_LOAD} cracked run), crack angles marked; together with r_0 they add up to the first snapshot ỹ_0. \
-             Low levels carry the slow bulk of the signal and deeper levels ever faster structures; measured on the Hilbert envelope of p_0^l (table 'Modal analysis'), the crack stands out (ρ > {STANDS_OUT_RATIO}) {}.",
+             {zero_txt}Deeper levels have shorter bins and so admit faster slow modes; measured on the Hilbert envelope of p_0^l (table 'Modal analysis'), the crack stands out (ρ > {STANDS_OUT_RATIO}) {}.",
             levels - 1,
             sc.name,
-            if standing.is_empty() {
-                "in no level".to_string()
-            } else {
-                format!("in level {}", standing.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(", "))
+            match standing.len() {
+                0 => "in no level".to_string(),
+                1 => format!("in level {}", standing[0]),
+                _ => format!("in levels {}", list(&standing)),
             }
         ),
         stems: vec!["fig25_components".into()],
@@ -562,26 +722,30 @@ fn modal_figures(
     let left_loc = localisation(&x, &left_env);
     let part_env = sigproc::instantaneous_amplitude(&sigproc::analytic_signal(&partial)?);
     let part_loc = localisation(&x, &part_env);
+    // the signal drawn thick and light under the partial reconstruction, so
+    // that both show where they differ
+    let mut top = Panel::new(format!(
+        "first snapshot ỹ_0 (thick grey) and y_0^(0-{c}) (blue)"
+    ))
+    .x_unit(XUnit::Degrees)
+    .y_label("ẍ")
+    .line_color(x.clone(), first.to_vec(), "ỹ_0", Rgb(180, 180, 180));
+    if let Some(sr) = top.series.last_mut() {
+        sr.width = 4;
+    }
+    let top = top.line_color(
+        x.clone(),
+        partial.clone(),
+        format!("y_0^(0-{c})"),
+        Rgb::BLUE,
+    );
     let fig = Figure::new()
         .title(format!(
             "Partial reconstruction y_0^(0-{c}) = Σ_(l=0..{c}) p_0^l of {}",
             sc.name
         ))
         .size(1200, 240)
-        .panel(crack_lines(
-            Panel::new(format!("first snapshot ỹ_0 (grey) and y_0^(0-{c}) (blue)"))
-                .x_unit(XUnit::Degrees)
-                .y_label("ẍ")
-                .line_color(x.clone(), first.to_vec(), "ỹ_0", Rgb::GREY)
-                .line_color(
-                    x.clone(),
-                    partial.clone(),
-                    format!("y_0^(0-{c})"),
-                    Rgb::BLUE,
-                ),
-            lo,
-            hi,
-        ))
+        .panel(crack_lines(top, lo, hi))
         .panel(crack_lines(
             Panel::new(format!(
                 "what it leaves: ỹ_0 − y_0^(0-{c}) (levels {} … {} and r_0) and its envelope",
@@ -589,7 +753,7 @@ fn modal_figures(
                 levels - 1
             ))
             .x_unit(XUnit::Degrees)
-            .y_label("ỹ_0 − y_0^(0-c)")
+            .y_label(format!("ỹ_0 − y_0^(0-{c})"))
             .line_color(x.clone(), left.clone(), "", Rgb::BLACK)
             .line_color(x.clone(), left_env.clone(), "envelope", Rgb::ORANGE),
             lo,
@@ -602,12 +766,11 @@ fn modal_figures(
         format!("quick: the levels of the L = {c} counter-example, as the paper's first eight levels, y_0^{{1-8}}, are those of its L = 7 one")
     };
     let check_txt = match check {
-        Some(e) if e == 0.0 => {
-            format!(" (measured: bit for bit the L = {c} residual of figure 18)")
-        }
+        Some(0.0) => format!(" (measured: bit for bit the L = {c} residual of figure 18)"),
         Some(e) => format!(" (measured: the L = {c} residual of figure 18 to a relative {e:.1e})"),
         None => String::new(),
     };
+    let full_loc = localisation(&sc.angle[..dets[kc].amplitude.len()], &dets[kc].amplitude);
     let rho = |l: Option<Localisation>| match l {
         Some(l) => format!("ρ = {:.2}, peak at {:.1}°", l.ratio, l.peak_angle),
         None => "ρ n/a".into(),
@@ -617,7 +780,7 @@ fn modal_figures(
         title: format!("Figure 26: partial reconstruction from levels 0 … {c}"),
         caption: format!(
             "The sum of the components of the first {} levels, y_0^(0-{c}) = Σ_(l=0..{c}) p_0^l ({paper_levels}), against the first snapshot ỹ_0 of {}, and below what it leaves, ỹ_0 − y_0^(0-{c}) with its Hilbert envelope, which is exactly the residual of an mrDMD stopped at level {c}{check_txt}. \
-             By the summary criterion the crack, measured on the envelopes, {} in the partial reconstruction ({}) and {} in what it leaves ({}); the paper's point is that the damage lives in the deeper levels and r_0, which figures 16-17 show for L = {}.",
+             By the summary criterion the crack, measured on the envelopes, {} in the partial reconstruction ({}) and {} in what it leaves ({}); the paper's point is that the damage lives in the deeper levels and r_0, and in this run's r_0 at L = {} (figure 16) it {} ({}).",
             c + 1,
             sc.name,
             if part_loc.is_some_and(|l| l.ratio > STANDS_OUT_RATIO) { "stands out" } else { "does not stand out" },
@@ -625,6 +788,8 @@ fn modal_figures(
             if left_loc.is_some_and(|l| l.ratio > STANDS_OUT_RATIO) { "stands out" } else { "does not stand out" },
             rho(left_loc),
             cfg.max_level,
+            if full_loc.is_some_and(|l| l.ratio > STANDS_OUT_RATIO) { "stands out" } else { "does not stand out" },
+            rho(full_loc),
         ),
         stems: vec!["fig26_partial".into()],
     });
@@ -745,6 +910,126 @@ fn fmt_ratio(l: Option<Localisation>, cracked: bool) -> String {
                 l.ratio, l.peak_angle
             )
         }
+    }
+}
+
+/// The root mean square of `v` (0 when empty).
+fn rms(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        0.0
+    } else {
+        (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+    }
+}
+
+/// The paper's figure-18 claim (§4.1): with `L = 7` instead of 11 the 13 m/s
+/// crack cannot be detected in `r_0`. It is about this load only.
+const PAPER_COUNTER_LOAD: &str = MODAL_LOAD;
+
+/// One cracked scenario of the too-shallow counter-example (figure 18).
+struct CounterRow<'a> {
+    name: &'a str,
+    load: &'a str,
+    /// Localisation of `|H(r_0)|` at `L = cfg.counter_level`.
+    shallow: Option<Localisation>,
+    /// The same at `L = cfg.max_level`.
+    deep: Option<Localisation>,
+    /// RMS of `r_0` at the counter level over that at `max_level`.
+    rms_ratio: f64,
+}
+
+fn stands_out(l: Option<Localisation>) -> bool {
+    l.is_some_and(|l| l.ratio > STANDS_OUT_RATIO)
+}
+
+/// The caption of figure 18, from the measured localisation ratios of this
+/// run: whether the crack stands out at the counter level, and whether that
+/// agrees with the paper's figure 18 (13 m/s, `L = 7`: not detectable).
+fn fig18_caption(cfg: &DemoConfig, rows: &[CounterRow]) -> String {
+    let (c, big_l) = (cfg.counter_level, cfg.max_level);
+    let which = if cfg.mode == "paper" {
+        format!("L = {c}, as the paper's figure 18")
+    } else {
+        format!("L = {c}, the quick tree's analogue of the paper's L = 7 with L = 11")
+    };
+    let r = |l: Option<Localisation>| l.map_or("n/a".into(), |l| format!("{:.2}", l.ratio));
+    let measured = rows
+        .iter()
+        .map(|w| format!("{} {} ({})", w.name, r(w.shallow), r(w.deep)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let rms = rows
+        .iter()
+        .map(|w| format!("{:.2}× ({})", w.rms_ratio, w.name))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let paper = match rows.iter().find(|w| w.load == PAPER_COUNTER_LOAD) {
+        None => format!("No {PAPER_COUNTER_LOAD} cracked run was fitted, so the paper's claim is not tested here."),
+        Some(w) => match w.shallow {
+            None => format!(
+                "At {PAPER_COUNTER_LOAD}, the paper's case, ρ cannot be measured (no crack angle inside r_0), so the paper's claim is not tested here."
+            ),
+            Some(l) if l.ratio > STANDS_OUT_RATIO => format!(
+                "At {PAPER_COUNTER_LOAD}, the paper's case, the crack still stands out at L = {c} (ρ = {:.2} > {STANDS_OUT_RATIO}, peak at {:.1}°): this run does not reproduce the paper, which finds the damage undetectable with L = 7.",
+                l.ratio, l.peak_angle
+            ),
+            Some(l) => format!(
+                "At {PAPER_COUNTER_LOAD}, the paper's case, the crack does not stand out at L = {c} (ρ = {:.2} ≤ {STANDS_OUT_RATIO}), as the paper finds with L = 7.",
+                l.ratio
+            ),
+        },
+    };
+    let others: Vec<&CounterRow> = rows
+        .iter()
+        .filter(|w| w.load != PAPER_COUNTER_LOAD)
+        .collect();
+    let names = |v: Vec<&str>| v.join(", ");
+    let out: Vec<&str> = others
+        .iter()
+        .filter(|w| stands_out(w.shallow))
+        .map(|w| w.name)
+        .collect();
+    let quiet: Vec<&str> = others
+        .iter()
+        .filter(|w| !stands_out(w.shallow))
+        .map(|w| w.name)
+        .collect();
+    let rest = match (out.is_empty(), quiet.is_empty()) {
+        (true, true) => String::new(),
+        (false, true) => format!(
+            " Under the other loads, which the paper does not show at L = 7, it stands out too ({}).",
+            names(out)
+        ),
+        (true, false) => format!(
+            " Under the other loads, which the paper does not show at L = 7, it does not stand out either ({}).",
+            names(quiet)
+        ),
+        (false, false) => format!(
+            " Under the other loads, which the paper does not show at L = 7, it stands out in {} and not in {}.",
+            names(out),
+            names(quiet)
+        ),
+    };
+    format!(
+        "The envelope of r_0 for the cracked signals when the mrDMD stops at level {c} instead of {big_l} ({which}): the components of levels {} … {big_l} are not subtracted, so r_0 also keeps the slow modes of those levels (measured RMS of r_0 relative to L = {big_l}: {rms}); only the cracked runs are fitted at L = {c}, so unlike the paper's figure there is no healthy residual to compare with, and the summary criterion's ρ is the test. \
+         Measured ρ at L = {c} (at L = {big_l}): {measured}. {paper}{rest}",
+        c + 1
+    )
+}
+
+/// The summary-table cell of the counter-example column for a cracked
+/// scenario, with the paper's figure-18 verdict on its own load.
+fn counter_cell(load: &str, l: Option<Localisation>) -> String {
+    let cell = fmt_ratio(l, true);
+    match l {
+        Some(_) if load == PAPER_COUNTER_LOAD => {
+            if stands_out(l) {
+                format!("{cell}, unlike the paper's figure 18 (not detectable at L = 7)")
+            } else {
+                format!("{cell}, as in the paper's figure 18 (L = 7)")
+            }
+        }
+        _ => cell,
     }
 }
 
@@ -1285,11 +1570,32 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             ));
         }
         fig.save(out, "fig18_shallow")?;
-        figs.push(fsec("fig18", "Figure 18: too few levels", format!("The envelope of r_0 for the cracked signals when the mrDMD stops at level {} instead of {}: the slow modes of too few, too long bins leave much of the mesh vibration in the residual. Compare the measured ratios in the summary table with those at L = {}.", cfg.counter_level, cfg.max_level, cfg.max_level), "fig18_shallow"));
+        let rows: Vec<CounterRow> = counter
+            .iter()
+            .map(|(name, d)| {
+                let k = scen.iter().position(|s| s.name == *name).unwrap_or(0);
+                CounterRow {
+                    name,
+                    load: scen[k].load,
+                    shallow: localisation(&scen[k].angle[..d.amplitude.len()], &d.amplitude),
+                    deep: localisation(
+                        &scen[k].angle[..dets[k].amplitude.len()],
+                        &dets[k].amplitude,
+                    ),
+                    rms_ratio: rms(&d.residual) / rms(&dets[k].residual),
+                }
+            })
+            .collect();
+        figs.push(fsec(
+            "fig18",
+            "Figure 18: too few levels",
+            fig18_caption(&cfg, &rows),
+            "fig18_shallow",
+        ));
     }
 
     // Figs 19, 25, 26: modal analysis of the 13 m/s runs (paper §4.2).
-    let mut modal = modal_figures(out, &cfg, &scen, &dets, &counter, opts.dt)?;
+    let mut modal = modal_figures(out, &cfg, &scen, &dets, &counter, &opts)?;
     figs.append(&mut modal.sections);
 
     // 5. summary
@@ -1330,7 +1636,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             fmt_ratio(l_emd, s.cracked),
             fmt_ratio(l_mrdmd, s.cracked),
             if s.cracked {
-                fmt_ratio(l_counter, true)
+                counter_cell(s.load, l_counter)
             } else {
                 "—".into()
             },
@@ -1365,7 +1671,14 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
             "TSA residual envelope",
             "EMD IMF-1 envelope",
             &format!("mrDMD |H(r_0)|, L = {}", cfg.max_level),
-            &format!("mrDMD, L = {}", cfg.counter_level),
+            &if cfg.mode == "paper" {
+                format!("mrDMD, L = {} (figure 18)", cfg.counter_level)
+            } else {
+                format!(
+                    "mrDMD, L = {} (figure 18; the paper's L = 7)",
+                    cfg.counter_level
+                )
+            },
         ]
         .iter()
         .map(|s| s.to_string())
@@ -1520,6 +1833,149 @@ mod tests {
             .fold(0.0f64, |e, (p, v)| e.max((p - v).abs()));
         assert!(err < 1e-8, "{err}");
         assert!(first_mode(&det.decomposition, 1, dt).is_none());
+    }
+
+    #[test]
+    fn modal_figures_explain_levels_without_slow_modes() {
+        // a tone with |ln λ| = 0.045 over 400 snapshots: not slow in the bins
+        // of levels 0 (400) and 1 (200), slow in those of level 2 (100)
+        let (n, d) = (1200usize, 800usize);
+        let make = |name: &'static str, cracked: bool| {
+            let acc: Vec<f64> = (0..n)
+                .map(|k| {
+                    (0.045 * k as f64).cos()
+                        + if cracked && (300..305).contains(&k) {
+                            0.5
+                        } else {
+                            0.0
+                        }
+                })
+                .collect();
+            Scenario {
+                name,
+                load: MODAL_LOAD,
+                cracked,
+                t: (0..n).map(|k| k as f64).collect(),
+                angle: (0..n).map(|k| k as f64 * 0.1).collect(),
+                acc,
+                force: None,
+                wind: None,
+            }
+        };
+        let scen = vec![make("wind13-healthy", false), make("wind13-cracked", true)];
+        let opts = DetectOptions {
+            delay: Some(d),
+            max_level: 3,
+            rank: mrdmd::Rank::Fixed(2),
+            dt: 1.0,
+            ..Default::default()
+        };
+        let dets: Vec<_> = scen
+            .iter()
+            .map(|s| detect_modal(&s.acc, &opts, &mrdmd::DenseEngine).unwrap())
+            .collect();
+        let mut cfg = DemoConfig::quick("test.");
+        cfg.delay = d;
+        cfg.max_level = 3;
+        cfg.counter_level = 1;
+        cfg.mode_levels = [0, 1, 3];
+        let dir = tempfile::tempdir().unwrap();
+        let m = modal_figures(dir.path(), &cfg, &scen, &dets, &[], &opts).unwrap();
+        let f19 = &m.sections[0];
+        assert_eq!(f19.title, "Figure 19: first modes of levels 0, 1, 2, 3");
+        // level 2 stands in for 0 and 1 (nearest) and 3 (nearest, on a tie
+        // the shallower), and is added once
+        assert!(
+            f19.caption.contains(
+                "no first mode at levels 0, 1, 3 (level 0: its first bin (400 snapshots, rank 2) kept no slow mode (none with |ω| < 2π/(n Δt) = 0.0157); level 1:"
+            ) && f19.caption.contains("; level 3: its first bin (50 snapshots")
+                && f19.caption.contains("so those panels show only the reason.")
+                && f19.caption.contains(
+                    "Level 2, the level nearest to 0, 1, 3 whose first bin has a slow mode (the shallowest such level), is added."
+                ),
+            "{}",
+            f19.caption
+        );
+        assert!(
+            m.sections[1]
+                .caption
+                .contains("The first bins of levels 0, 1, 3 kept no slow mode (a slow mode of a bin of n snapshots needs |ω| < 2π/(n Δt)"),
+            "{}",
+            m.sections[1].caption
+        );
+        for stem in ["fig19_modes", "fig25_components", "fig26_partial"] {
+            assert!(dir.path().join(format!("{stem}.png")).is_file(), "{stem}");
+        }
+        assert_eq!(m.json["levels"].as_array().unwrap().len(), 4);
+        assert_eq!(m.table.rows.len(), 4);
+    }
+
+    #[test]
+    fn fig18_says_from_the_data_whether_the_crack_stands_out() {
+        let loc = |ratio: f64| {
+            Some(Localisation {
+                max_in: ratio,
+                max_out: 1.0,
+                peak_angle: 68.0,
+                ratio,
+                cracks: 3,
+            })
+        };
+        let rows = |r13: f64| {
+            vec![
+                CounterRow {
+                    name: "steady-cracked",
+                    load: "steady load",
+                    shallow: loc(6.55),
+                    deep: loc(17.8),
+                    rms_ratio: 3.0,
+                },
+                CounterRow {
+                    name: "wind5-cracked",
+                    load: "wind 5 m/s",
+                    shallow: loc(1.35),
+                    deep: loc(5.13),
+                    rms_ratio: 2.0,
+                },
+                CounterRow {
+                    name: "wind13-cracked",
+                    load: MODAL_LOAD,
+                    shallow: loc(r13),
+                    deep: loc(9.38),
+                    rms_ratio: 4.0,
+                },
+            ]
+        };
+        let paper = DemoConfig::paper();
+        // the paper-scale values of this project's run: still visible at L = 7
+        let t = fig18_caption(&paper, &rows(3.50));
+        assert!(
+            t.contains("the crack still stands out at L = 7 (ρ = 3.50 > 2")
+                && t.contains("does not reproduce the paper")
+                && t.contains("stands out in steady-cracked and not in wind5-cracked")
+                && t.contains("wind13-cracked 3.50 (9.38)"),
+            "{t}"
+        );
+        let t = fig18_caption(&paper, &rows(1.92));
+        assert!(
+            t.contains("does not stand out at L = 7 (ρ = 1.92 ≤ 2), as the paper finds")
+                && !t.contains("does not reproduce"),
+            "{t}"
+        );
+        let quick = DemoConfig::quick("test.");
+        let t = fig18_caption(&quick, &rows(1.92));
+        assert!(
+            t.contains("L = 3, the quick tree's analogue of the paper's L = 7")
+                && t.contains("does not stand out at L = 3"),
+            "{t}"
+        );
+        assert!(
+            counter_cell(MODAL_LOAD, loc(3.5)).contains("stands out, unlike the paper's figure 18")
+        );
+        assert!(counter_cell(MODAL_LOAD, loc(1.5))
+            .contains("does not stand out, as in the paper's figure 18"));
+        assert!(!counter_cell("steady load", loc(6.5)).contains("paper"));
+        assert!(counter_cell(MODAL_LOAD, None).starts_with("n/a"));
     }
 
     #[test]
