@@ -53,6 +53,7 @@
 pub(crate) mod krylov;
 pub(crate) mod ops;
 pub(crate) mod symeig;
+pub(crate) mod two_stage;
 
 use faer::{c64, Mat, Side};
 use rayon::prelude::*;
@@ -544,6 +545,58 @@ fn fast_top(
     }
 }
 
+/// Whether `MRDMD_TRACE` is set: phase timings go to stderr.
+pub(crate) fn trace_on() -> bool {
+    std::env::var_os("MRDMD_TRACE").is_some()
+}
+
+/// Per-bin phase timings on stderr when the environment variable
+/// `MRDMD_TRACE` is set (a profiling aid; silent otherwise).
+struct Trace {
+    on: bool,
+    what: (usize, usize, usize),
+    t0: std::time::Instant,
+    last: std::cell::Cell<std::time::Instant>,
+    marks: std::cell::RefCell<Vec<(&'static str, f64)>>,
+}
+
+impl Trace {
+    fn start(level: usize, index: usize, len: usize) -> Trace {
+        let now = std::time::Instant::now();
+        Trace {
+            on: trace_on(),
+            what: (level, index, len),
+            t0: now,
+            last: std::cell::Cell::new(now),
+            marks: Default::default(),
+        }
+    }
+    fn mark(&self, phase: &'static str) {
+        if self.on {
+            let now = std::time::Instant::now();
+            let dt = (now - self.last.get()).as_secs_f64();
+            self.last.set(now);
+            self.marks.borrow_mut().push((phase, dt));
+        }
+    }
+    fn finish(&self, rank: usize) {
+        if self.on {
+            let (l, i, len) = self.what;
+            let parts: Vec<String> = self
+                .marks
+                .borrow()
+                .iter()
+                .map(|(p, t)| format!("{p} {t:.2} s"))
+                .collect();
+            eprintln!(
+                "mrdmd trace: level {l} bin {i} ({len} columns, rank {rank}): {:.2} s = {}",
+                self.t0.elapsed().as_secs_f64(),
+                parts.join(", ")
+            );
+        }
+    }
+}
+
 /// Fits the DMD of one bin from its Gram.
 fn fit_bin(
     ops: &HankelOps,
@@ -553,6 +606,7 @@ fn fit_bin(
     want_modes: bool,
     mode: HankelMode,
 ) -> Result<FittedBin> {
+    let trace = Trace::start(level, index, len);
     let data = BinData::new(corr, s, len);
     let rows = ops.d + 1;
     let nx = len - 1;
@@ -577,6 +631,7 @@ fn fit_bin(
         Some(t) => t,
         None => {
             let mut g = data.gram(ops);
+            trace.mark("Gram");
             let mut chosen = 0usize;
             let (vals, v) = symeig::top_eigen(g.as_mut().submatrix_mut(0, 0, nx, nx), |vals| {
                 let sigma: Vec<f64> = vals[..n_sigma].iter().map(|&l| l.max(0.0).sqrt()).collect();
@@ -587,6 +642,7 @@ fn fit_bin(
             (chosen, sigma, v)
         }
     };
+    trace.mark("rank rule and top eigenvectors");
     let use_operator = mode == HankelMode::Fast && nx > FAST_MIN_COLUMNS;
     let empty = |r: usize| FittedBin {
         summary: BinSummary {
@@ -621,14 +677,21 @@ fn fit_bin(
     let vs = Mat::from_fn(nx, r, |i, k| v[(i, k)] / sigma[k]);
     let gxy_vs = apply(0, 1, &vs);
     let atilde: Mat<f64> = vs.transpose() * &gxy_vs;
+    trace.mark("Gram again, XᵀȲ V Σ⁻¹, Ã");
     let (eigenvalues, w) = eigen_unit(atilde.as_ref())?;
+    trace.mark("eigen-decomposition of Ã");
 
     // 3. amplitudes
     let (c0, sb, bx) = match options.dmd.modes {
         ModeKind::Projected => {
-            let gx_vs = apply(0, 0, &vs);
-            let sb: Mat<f64> = vs.transpose() * &gx_vs;
-            let bx: Vec<f64> = (0..r).map(|k| gx_vs[(0, k)]).collect();
+            // B = X V Σ⁻¹ = U has orthonormal columns (V holds eigenvectors of
+            // XᵀX): BᵀB = I, so only Bᵀx₀ = Σ⁻¹ Vᵀ (XᵀX)[:, 0] is formed
+            let sb = Mat::<f64>::identity(r, r);
+            let e0 = Mat::from_fn(nx, 1, |i, _| if i == 0 { 1.0 } else { 0.0 });
+            let g0 = apply(0, 0, &e0);
+            let bx: Vec<f64> = (0..r)
+                .map(|k| (0..nx).map(|i| vs[(i, k)] * g0[(i, 0)]).sum())
+                .collect();
             (0usize, sb, bx)
         }
         ModeKind::Exact => {
@@ -644,7 +707,9 @@ fn fit_bin(
         }
     };
     drop(g);
+    trace.mark("products for the amplitudes");
     let amps = amplitudes(&sb, &bx, &w, rows)?;
+    trace.mark("amplitudes");
 
     // 4. slow modes
     let rho = options.max_cycles / len as f64;
@@ -698,6 +763,8 @@ fn fit_bin(
         }
         None => None,
     };
+    trace.mark("slow modes and reconstruction");
+    trace.finish(r);
     Ok(FittedBin {
         summary: BinSummary {
             level,

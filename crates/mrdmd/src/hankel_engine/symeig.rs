@@ -15,7 +15,15 @@ use faer::linalg::householder;
 use faer::prelude::{Reborrow, ReborrowMut};
 use faer::{ColRef, Conj, Mat, MatMut};
 
+use super::two_stage;
 use crate::error::{Error, Result};
+
+/// Matrices at least this large are tridiagonalised in two stages
+/// ([`two_stage`]); smaller ones by faer's one-stage reduction.
+pub(crate) const TWO_STAGE_MIN: usize = 512;
+
+/// Bandwidth of the two-stage reduction's intermediate band matrix.
+pub(crate) const TWO_STAGE_BAND: usize = 64;
 
 /// Eigenvalues (non-increasing) of the symmetric matrix in `a` (lower
 /// triangle read, `a` destroyed) and the eigenvectors of the `choose(values)`
@@ -34,6 +42,25 @@ pub(crate) fn top_eigen(
         return Ok((v, Mat::from_fn(1, r, |_, _| 1.0)));
     }
     let par = faer::get_global_parallelism();
+    if n >= TWO_STAGE_MIN {
+        let tr = super::trace_on();
+        let t0 = std::time::Instant::now();
+        let ts = two_stage::tridiagonalise(a.rb_mut(), TWO_STAGE_BAND, par);
+        let mut off = ts.off.clone();
+        off.push(0.0);
+        let t1 = std::time::Instant::now();
+        let mut vals = tridiagonal_eigenvalues(&ts.diag, &off)?;
+        vals.sort_by(|x, y| y.total_cmp(x));
+        let r = choose(&vals).min(n);
+        let t2 = std::time::Instant::now();
+        let mut z = top_tridiagonal_vectors(&ts.diag, &off, &vals[..r])?;
+        let t3 = std::time::Instant::now();
+        ts.apply_q(a.rb(), z.as_mut(), par);
+        if tr {
+            eprintln!("mrdmd trace: two-stage eigen n {n} r {r}: reduce {:.2} s, T eigenvalues {:.2} s, T vectors {:.2} s, apply Q {:.2} s", (t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64(), t3.elapsed().as_secs_f64());
+        }
+        return Ok((vals, z));
+    }
     let bs = faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n, n);
     let mut hh = Mat::<f64>::zeros(bs, n - 1);
     {
@@ -59,11 +86,7 @@ pub(crate) fn top_eigen(
     if r == 0 {
         return Ok((vals, Mat::zeros(n, 0)));
     }
-    let mut z = if r <= 32.max(n / 8) {
-        inverse_iteration(&diag, &off[..n - 1], &vals[..r])
-    } else {
-        tridiagonal_top_vectors(&diag, &off, r)?
-    };
+    let mut z = top_tridiagonal_vectors(&diag, &off, &vals[..r])?;
     let mut buf = MemBuffer::new(
         householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(
             n - 1,
@@ -80,6 +103,22 @@ pub(crate) fn top_eigen(
         MemStack::new(&mut buf),
     );
     Ok((vals, z))
+}
+
+/// Eigenvectors of the tridiagonal `(d, e)` (`e.len() == n`, last entry
+/// unused) for its `lambdas.len()` largest eigenvalues `lambdas`: inverse
+/// iteration for a few, divide and conquer for many.
+fn top_tridiagonal_vectors(d: &[f64], e: &[f64], lambdas: &[f64]) -> Result<Mat<f64>> {
+    let n = d.len();
+    let r = lambdas.len();
+    if r == 0 {
+        return Ok(Mat::zeros(n, 0));
+    }
+    if r <= 32.max(n / 8) {
+        Ok(inverse_iteration(d, &e[..n - 1], lambdas))
+    } else {
+        tridiagonal_top_vectors(d, e, r)
+    }
 }
 
 /// All eigenvalues of the symmetric tridiagonal matrix (diagonal `d`,
@@ -173,16 +212,23 @@ pub(crate) fn inverse_iteration(d: &[f64], e: &[f64], lambdas: &[f64]) -> Mat<f6
             *xi = (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
                 - 0.5;
         }
-        for _ in 0..4 {
+        // three solves, each followed by one modified Gram–Schmidt pass
+        // against the cluster's earlier vectors, then a final pass (LAPACK
+        // `dstein` stops after two extra iterations once converged)
+        for it in 0..INVERSE_ITERATIONS + 1 {
             normalise(&mut x);
-            lu.solve(&mut x);
-            for _ in 0..2 {
-                for j in cluster_start..k {
-                    let col = z.col(j);
-                    let dot: f64 = col.iter().zip(&x).map(|(a, b)| a * b).sum();
-                    for (xi, c) in x.iter_mut().zip(col.iter()) {
-                        *xi -= dot * c;
-                    }
+            if it < INVERSE_ITERATIONS {
+                lu.solve(&mut x);
+            }
+            for j in cluster_start..k {
+                let col = z
+                    .col(j)
+                    .try_as_col_major()
+                    .expect("contiguous column")
+                    .as_slice();
+                let c = dot(col, &x);
+                for (xi, cj) in x.iter_mut().zip(col) {
+                    *xi -= c * cj;
                 }
             }
         }
@@ -194,8 +240,28 @@ pub(crate) fn inverse_iteration(d: &[f64], e: &[f64], lambdas: &[f64]) -> Mat<f6
     z
 }
 
+/// Solves per inverse-iteration vector.
+const INVERSE_ITERATIONS: usize = 3;
+
+/// `aᵀb` with eight partial sums (vectorises; a plain `sum()` of f64 does not).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let (ac, at) = a.split_at(a.len() / 8 * 8);
+    let (bc, bt) = b.split_at(ac.len());
+    for (x, y) in ac.chunks_exact(8).zip(bc.chunks_exact(8)) {
+        for l in 0..8 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut s = acc.iter().sum::<f64>();
+    for (x, y) in at.iter().zip(bt) {
+        s += x * y;
+    }
+    s
+}
+
 fn normalise(x: &mut [f64]) {
-    let nrm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let nrm = dot(x, x).sqrt();
     if nrm > 0.0 && nrm.is_finite() {
         for v in x.iter_mut() {
             *v /= nrm;
@@ -305,7 +371,9 @@ mod tests {
 
     #[test]
     fn matches_faer_full_eigen() {
-        for (n, r) in [(60, 5), (200, 40), (150, 150)] {
+        // the last two take the two-stage path (n ≥ TWO_STAGE_MIN), with inverse
+        // iteration and with divide and conquer for the vectors
+        for (n, r) in [(60, 5), (200, 40), (150, 150), (600, 30), (700, 200)] {
             let g = spd(n, 7 + n as u64);
             let full = g.self_adjoint_eigen(Side::Lower).unwrap();
             let mut a = g.clone();
