@@ -57,7 +57,7 @@ pub(crate) fn top_eigen(
         let t3 = std::time::Instant::now();
         ts.apply_q(a.rb(), z.as_mut(), par);
         if tr {
-            eprintln!("mrdmd trace: two-stage eigen n {n} r {r}: reduce {:.2} s, T eigenvalues {:.2} s, T vectors {:.2} s, apply Q {:.2} s", (t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64(), t3.elapsed().as_secs_f64());
+            eprintln!("mrdmd trace: two-stage eigen n {n} r {r}: reduce {:.2} s, T eigenvalues {:.2} s, T vectors {:.2} s, back-transformation {:.2} s", (t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64(), t3.elapsed().as_secs_f64());
         }
         return Ok((vals, z));
     }
@@ -114,11 +114,16 @@ fn top_tridiagonal_vectors(d: &[f64], e: &[f64], lambdas: &[f64]) -> Result<Mat<
     if r == 0 {
         return Ok(Mat::zeros(n, 0));
     }
-    if r <= 32.max(n / 8) {
-        Ok(inverse_iteration(d, &e[..n - 1], lambdas))
+    if uses_inverse_iteration(n, r) {
+        Ok(inverse_iteration(d, &e[..n - 1], lambdas, |_, _| {}))
     } else {
         tridiagonal_top_vectors(d, e, r)
     }
+}
+
+/// Inverse iteration for few vectors, divide and conquer for many.
+fn uses_inverse_iteration(n: usize, r: usize) -> bool {
+    r <= 32.max(n / 8)
 }
 
 /// All eigenvalues of the symmetric tridiagonal matrix (diagonal `d`,
@@ -171,7 +176,13 @@ fn tridiagonal_top_vectors(d: &[f64], e: &[f64], r: usize) -> Result<Mat<f64>> {
 
 /// Inverse iteration on the tridiagonal `(d, e)` (`e.len() == n − 1`) for the
 /// eigenvalues `lambdas` (non-increasing): unit eigenvectors as columns.
-pub(crate) fn inverse_iteration(d: &[f64], e: &[f64], lambdas: &[f64]) -> Mat<f64> {
+/// `on_vector(k, z_k)` is called as each vector is finished.
+pub(crate) fn inverse_iteration(
+    d: &[f64],
+    e: &[f64],
+    lambdas: &[f64],
+    mut on_vector: impl FnMut(usize, &[f64]),
+) -> Mat<f64> {
     let n = d.len();
     let r = lambdas.len();
     let mut tnorm = 0.0f64;
@@ -236,6 +247,7 @@ pub(crate) fn inverse_iteration(d: &[f64], e: &[f64], lambdas: &[f64]) -> Mat<f6
         for (i, v) in x.iter().enumerate() {
             z[(i, k)] = *v;
         }
+        on_vector(k, &x);
     }
     z
 }
@@ -244,7 +256,7 @@ pub(crate) fn inverse_iteration(d: &[f64], e: &[f64], lambdas: &[f64]) -> Mat<f6
 const INVERSE_ITERATIONS: usize = 3;
 
 /// `aᵀb` with eight partial sums (vectorises; a plain `sum()` of f64 does not).
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0f64; 8];
     let (ac, at) = a.split_at(a.len() / 8 * 8);
     let (bc, bt) = b.split_at(ac.len());
@@ -373,7 +385,14 @@ mod tests {
     fn matches_faer_full_eigen() {
         // the last two take the two-stage path (n ≥ TWO_STAGE_MIN), with inverse
         // iteration and with divide and conquer for the vectors
-        for (n, r) in [(60, 5), (200, 40), (150, 150), (600, 30), (700, 200)] {
+        for (n, r) in [
+            (60, 5),
+            (200, 40),
+            (150, 150),
+            (600, 30),
+            (700, 200),
+            (1100, 135),
+        ] {
             let g = spd(n, 7 + n as u64);
             let full = g.self_adjoint_eigen(Side::Lower).unwrap();
             let mut a = g.clone();

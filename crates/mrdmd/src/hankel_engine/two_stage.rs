@@ -38,7 +38,10 @@ use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::linalg::qr::no_pivoting::factor::{qr_in_place, qr_in_place_scratch};
 use faer::prelude::{Reborrow, ReborrowMut};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
+
+use super::symeig::dot;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// One stage-1 panel: the reflectors of the QR of `A[row0.., col..col+b]`,
 /// whose essential parts stay below the band in the reduced matrix.
@@ -72,8 +75,8 @@ pub(crate) struct TwoStage {
     /// Sub-diagonal of `T` (`n − 1` entries).
     pub off: Vec<f64>,
     panels: Vec<Panel>,
-    reflectors: Vec<Reflector>,
-    tails: Vec<f64>,
+    /// Per sweep (in order): its reflectors and their tails.
+    sweeps: Vec<(Vec<Reflector>, Vec<f64>)>,
 }
 
 /// Reduces the symmetric matrix in `a` (lower triangle read; `a` is
@@ -100,7 +103,14 @@ pub(crate) fn tridiagonalise(mut a: MatMut<'_, f64>, b: usize, par: Par) -> TwoS
         }
     }
     let t0 = std::time::Instant::now();
-    let (reflectors, tails) = stage2(&mut ab, n, b);
+    // concurrent sweeps on OS threads from the top level only: inside a rayon
+    // worker the caller already keeps the cores busy
+    let threads = if n >= STAGE2_PARALLEL_MIN && rayon::current_thread_index().is_none() {
+        par.degree().max(1)
+    } else {
+        1
+    };
+    let sweeps = stage2(&mut ab, n, b, threads);
     if super::trace_on() {
         eprintln!(
             "mrdmd trace: n {n}: stage 2 (band to tridiagonal) {:.2} s",
@@ -115,8 +125,7 @@ pub(crate) fn tridiagonalise(mut a: MatMut<'_, f64>, b: usize, par: Par) -> TwoS
         diag,
         off,
         panels,
-        reflectors,
-        tails,
+        sweeps,
     }
 }
 
@@ -264,189 +273,340 @@ fn householder(x: &mut [f64]) -> f64 {
     tau
 }
 
+/// The skewed band array shared by the stage-2 sweeps: `A(i, c)` at
+/// `c·2b + i`. Each access goes through a slice of one column's slot, and
+/// the sweeps' schedule (see [`stage2`]) keeps concurrent sweeps on disjoint
+/// columns, so no two threads ever hold overlapping slices.
+struct Band {
+    ptr: *mut f64,
+    len: usize,
+    st: usize,
+}
+
+// SAFETY: `Band` is only a pointer to the caller's array; concurrent sweeps
+// touch disjoint column slots (the lag rule of `stage2`).
+unsafe impl Sync for Band {}
+unsafe impl Send for Band {}
+
+impl Band {
+    /// Rows `i..i+len` of column `c` (all within the column's slot).
+    #[allow(clippy::mut_from_ref)]
+    fn col(&self, i: usize, c: usize, len: usize) -> &mut [f64] {
+        let at = c * self.st + i;
+        assert!(i >= c && i + len <= c + self.st + 1 && at + len <= self.len);
+        // SAFETY: in bounds (asserted); exclusive by the sweep schedule.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(at), len) }
+    }
+}
+
+/// Sweeps run concurrently only if the earlier one has finished this many
+/// more steps: sweep `j` step `k` touches columns
+/// `[j + 1 + (k − 1)b, j + (k + 1)b]`, disjoint from sweep `j − 1`'s steps
+/// `k' ≥ k + 3`.
+const SWEEP_LAG: usize = 3;
+
+/// Bands at least this long chase sweeps on several threads.
+const STAGE2_PARALLEL_MIN: usize = 1500;
+
 /// Stage 2: band (width `b`, skewed storage of [`tridiagonalise`]) to
-/// tridiagonal by bulge chasing. Returns the reflectors in the order they
-/// were applied.
-fn stage2(ab: &mut [f64], n: usize, b: usize) -> (Vec<Reflector>, Vec<f64>) {
-    let st = 2 * b; // column stride of the skewed array
-    let ix = |i: usize, c: usize| c * st + i;
+/// tridiagonal by bulge chasing. Returns the reflectors in the order of the
+/// sequential algorithm (sweep by sweep). With `threads > 1` sweeps
+/// `j ≡ t (mod threads)` run on thread `t`, each step waiting until the
+/// previous sweep is [`SWEEP_LAG`] steps ahead (the schedule of PLASMA's
+/// `sb2st`); the arithmetic, and so the result, is that of the sequential
+/// order.
+fn stage2(ab: &mut [f64], n: usize, b: usize, threads: usize) -> Vec<(Vec<Reflector>, Vec<f64>)> {
+    if b < 2 || n < 3 {
+        return Vec::new();
+    }
+    let band = Band {
+        ptr: ab.as_mut_ptr(),
+        len: ab.len(),
+        st: 2 * b,
+    };
+    let nsweeps = n - 2;
+    let threads = threads.clamp(1, nsweeps);
+    let progress: Vec<AtomicUsize> = (0..nsweeps).map(|_| AtomicUsize::new(0)).collect();
+    // (sweep, its reflectors with `at` local to its tails)
+    let run = |t: usize| -> Vec<(usize, Vec<Reflector>, Vec<f64>)> {
+        let mut out = Vec::new();
+        let mut scratch = vec![0.0f64; 3 * b];
+        for j in (t..nsweeps).step_by(threads) {
+            let prev = (j > 0).then(|| &progress[j - 1]);
+            let (r, tl) = sweep(&band, n, b, j, prev, &progress[j], &mut scratch);
+            out.push((j, r, tl));
+        }
+        out
+    };
+    let mut per_sweep: Vec<(usize, Vec<Reflector>, Vec<f64>)> = if threads == 1 {
+        run(0)
+    } else {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..threads).map(|t| scope.spawn(move || run(t))).collect();
+            handles
+                .into_iter()
+                .flat_map(|h| h.join().expect("a stage-2 sweep thread panicked"))
+                .collect()
+        })
+    };
+    per_sweep.sort_by_key(|(j, _, _)| *j);
+    per_sweep.into_iter().map(|(_, r, t)| (r, t)).collect()
+}
+
+/// One sweep `j`: reduces column `j` to tridiagonal form and chases the
+/// bulge to the end of the band. `prev` is the previous sweep's count of
+/// finished steps (`usize::MAX` when done), `mine` this sweep's.
+fn sweep(
+    band: &Band,
+    n: usize,
+    b: usize,
+    j: usize,
+    prev: Option<&AtomicUsize>,
+    mine: &AtomicUsize,
+    scratch: &mut [f64],
+) -> (Vec<Reflector>, Vec<f64>) {
+    let (v, rest) = scratch.split_at_mut(b);
+    let (p, q) = rest.split_at_mut(b);
     let mut reflectors = Vec::new();
     let mut tails = Vec::new();
-    if b < 2 || n < 3 {
-        return (reflectors, tails);
-    }
-    let mut v = vec![0.0f64; b];
-    let mut p = vec![0.0f64; b];
-    let mut q = vec![0.0f64; b];
-    for j in 0..n - 2 {
-        let mut cc = j;
-        let mut r0 = j + 1;
-        loop {
-            let r1 = (r0 + b - 1).min(n - 1);
-            let len = r1 - r0 + 1;
-            if len >= 2 {
-                // reflector from A(r0..=r1, cc)
-                let col = &mut ab[ix(r0, cc)..=ix(r1, cc)];
-                let tau = householder(col);
-                if tau != 0.0 {
-                    v[0] = 1.0;
-                    v[1..len].copy_from_slice(&col[1..len]);
-                    for e in col[1..].iter_mut() {
-                        *e = 0.0;
-                    }
-                    let v = &v[..len];
-                    // left: A(r0..=r1, cc+1..r0) ← H · (…)
-                    for c in cc + 1..r0 {
-                        let colc = &mut ab[ix(r0, c)..ix(r0, c) + len];
-                        let dot: f64 = colc.iter().zip(v).map(|(a, b)| a * b).sum();
-                        let f = tau * dot;
-                        for (a, vi) in colc.iter_mut().zip(v) {
-                            *a -= f * vi;
-                        }
-                    }
-                    // two-sided on the diagonal block C = A(r0..=r1, r0..=r1)
-                    let p = &mut p[..len];
-                    p.iter_mut().for_each(|x| *x = 0.0);
-                    for u in 0..len {
-                        let colu = &ab[ix(r0 + u, r0 + u)..ix(r0 + u, r0 + u) + (len - u)];
-                        // colu[t - u] = C(t, u), t ≥ u
-                        let mut acc = colu[0] * v[u];
-                        for t in u + 1..len {
-                            let cu = colu[t - u];
-                            p[t] += cu * v[u];
-                            acc += cu * v[t];
-                        }
-                        p[u] += acc;
-                    }
-                    let mut pv = 0.0;
-                    for t in 0..len {
-                        p[t] *= tau;
-                        pv += p[t] * v[t];
-                    }
-                    let alpha = -0.5 * tau * pv;
-                    for t in 0..len {
-                        p[t] += alpha * v[t];
-                    }
-                    for u in 0..len {
-                        let (vu, wu) = (v[u], p[u]);
-                        let colu = &mut ab[ix(r0 + u, r0 + u)..ix(r0 + u, r0 + u) + (len - u)];
-                        for t in u..len {
-                            colu[t - u] -= v[t] * wu + p[t] * vu;
-                        }
-                    }
-                    // right: E = A(s0..=s1, r0..=r1) ← E · H
-                    if r1 + 1 < n {
-                        let s0 = r1 + 1;
-                        let s1 = (r1 + b).min(n - 1);
-                        let h = s1 - s0 + 1;
-                        let q = &mut q[..h];
-                        q.iter_mut().for_each(|x| *x = 0.0);
-                        for u in 0..len {
-                            let colu = &ab[ix(s0, r0 + u)..ix(s0, r0 + u) + h];
-                            let vu = v[u];
-                            for (qi, e) in q.iter_mut().zip(colu) {
-                                *qi += e * vu;
-                            }
-                        }
-                        for u in 0..len {
-                            let f = tau * v[u];
-                            let colu = &mut ab[ix(s0, r0 + u)..ix(s0, r0 + u) + h];
-                            for (e, qi) in colu.iter_mut().zip(q.iter()) {
-                                *e -= qi * f;
-                            }
-                        }
-                    }
-                    reflectors.push(Reflector {
-                        row: r0,
-                        len,
-                        tau,
-                        at: tails.len(),
-                    });
-                    tails.extend_from_slice(&v[1..]);
+    let mut cc = j;
+    let mut r0 = j + 1;
+    let mut k = 0usize;
+    loop {
+        if let Some(prev) = prev {
+            let mut spins = 0u32;
+            while prev.load(Ordering::Acquire) < k + SWEEP_LAG {
+                spins += 1;
+                if spins < 64 {
+                    std::hint::spin_loop();
+                } else {
+                    std::thread::yield_now();
                 }
             }
-            if r1 + 1 >= n {
-                break;
-            }
-            cc = r0;
-            r0 = r1 + 1;
         }
+        let r1 = (r0 + b - 1).min(n - 1);
+        let len = r1 - r0 + 1;
+        if len >= 2 {
+            // reflector from A(r0..=r1, cc)
+            let col = band.col(r0, cc, len);
+            let tau = householder(col);
+            if tau != 0.0 {
+                v[0] = 1.0;
+                v[1..len].copy_from_slice(&col[1..len]);
+                for e in col[1..].iter_mut() {
+                    *e = 0.0;
+                }
+                let v = &v[..len];
+                // left: A(r0..=r1, cc+1..r0) ← H · (…)
+                for c in cc + 1..r0 {
+                    let colc = band.col(r0, c, len);
+                    let f = tau * dot(colc, v);
+                    for (a, vi) in colc.iter_mut().zip(v) {
+                        *a -= f * vi;
+                    }
+                }
+                // two-sided on the diagonal block C = A(r0..=r1, r0..=r1):
+                // p = τCv, w = p − ½τ(pᵀv)v, C ← C − v wᵀ − w vᵀ
+                let p = &mut p[..len];
+                p.iter_mut().for_each(|x| *x = 0.0);
+                for u in 0..len {
+                    let colu = band.col(r0 + u, r0 + u, len - u);
+                    // colu[t − u] = C(t, u), t ≥ u
+                    let vu = v[u];
+                    let mut acc = colu[0] * vu;
+                    for (t, cu) in (u + 1..len).zip(&colu[1..]) {
+                        p[t] += cu * vu;
+                        acc += cu * v[t];
+                    }
+                    p[u] += acc;
+                }
+                let mut pv = 0.0;
+                for t in 0..len {
+                    p[t] *= tau;
+                    pv += p[t] * v[t];
+                }
+                let alpha = -0.5 * tau * pv;
+                for t in 0..len {
+                    p[t] += alpha * v[t];
+                }
+                for u in 0..len {
+                    let (vu, wu) = (v[u], p[u]);
+                    let colu = band.col(r0 + u, r0 + u, len - u);
+                    for ((c, vt), pt) in colu.iter_mut().zip(&v[u..]).zip(&p[u..]) {
+                        *c -= vt * wu + pt * vu;
+                    }
+                }
+                // right: E = A(s0..=s1, r0..=r1) ← E · H
+                if r1 + 1 < n {
+                    let s0 = r1 + 1;
+                    let s1 = (r1 + b).min(n - 1);
+                    let h = s1 - s0 + 1;
+                    let q = &mut q[..h];
+                    q.iter_mut().for_each(|x| *x = 0.0);
+                    for u in 0..len {
+                        let colu = band.col(s0, r0 + u, h);
+                        let vu = v[u];
+                        for (qi, e) in q.iter_mut().zip(colu.iter()) {
+                            *qi += e * vu;
+                        }
+                    }
+                    for u in 0..len {
+                        let f = tau * v[u];
+                        let colu = band.col(s0, r0 + u, h);
+                        for (e, qi) in colu.iter_mut().zip(q.iter()) {
+                            *e -= qi * f;
+                        }
+                    }
+                }
+                reflectors.push(Reflector {
+                    row: r0,
+                    len,
+                    tau,
+                    at: tails.len(),
+                });
+                tails.extend_from_slice(&v[1..]);
+            }
+        }
+        k += 1;
+        if r1 + 1 >= n {
+            break;
+        }
+        mine.store(k, Ordering::Release);
+        cc = r0;
+        r0 = r1 + 1;
     }
+    mine.store(usize::MAX, Ordering::Release);
     (reflectors, tails)
 }
 
 /// Columns per block in the stage-2 back-transformation (a block of `b`
 /// rows of it stays in L1).
-const APPLY_BLOCK: usize = 64;
 
-impl TwoStage {
-    /// `z ← Q₁ Q₂ z` (`z`: eigenvectors of `T` as columns → those of `A`);
-    /// `a` is the matrix [`tridiagonalise`] overwrote.
-    pub(crate) fn apply_q(&self, a: MatRef<'_, f64>, mut z: MatMut<'_, f64>, par: Par) {
-        let n = z.nrows();
-        let r = z.ncols();
-        if r == 0 || n == 0 {
-            return;
+/// `rows ← H rows`, `H = I − τ v vᵀ`, `v = [1, tail]`, on `len` rows of
+/// `W` entries: `a = τ vᵀ rows`, `rows −= v a`, four rows at a
+/// time so that the accumulator stays in registers.
+fn reflect_rows<const W: usize>(rows: &mut [f64], tail: &[f64], tau: f64) {
+    let (head, rest) = rows.split_at_mut(W);
+    let head: &mut [f64; W] = head.try_into().expect("one row");
+    let (rest, _) = rest.as_chunks_mut::<W>();
+    let mut acc: [f64; W] = *head;
+    let mut t = 0;
+    while t + 4 <= tail.len() {
+        let (v0, v1, v2, v3) = (tail[t], tail[t + 1], tail[t + 2], tail[t + 3]);
+        let (r0, r1, r2, r3) = (&rest[t], &rest[t + 1], &rest[t + 2], &rest[t + 3]);
+        for l in 0..W {
+            acc[l] += v0 * r0[l] + v1 * r1[l] + v2 * r2[l] + v3 * r3[l];
         }
-        let t0 = std::time::Instant::now();
-        // stage 2, reverse order, parallel over blocks of columns (row-major
-        // copy of each block so that a reflector touches one contiguous piece)
-        let blocks: Vec<(usize, usize)> = (0..r)
-            .step_by(APPLY_BLOCK)
-            .map(|c0| (c0, (c0 + APPLY_BLOCK).min(r)))
-            .collect();
-        let zr = z.rb();
-        let done: Vec<(usize, usize, Vec<f64>)> = blocks
-            .par_iter()
-            .map(|&(c0, c1)| {
-                let w = c1 - c0;
-                let mut zt = vec![0.0f64; n * w];
-                for c in 0..w {
-                    for i in 0..n {
-                        zt[i * w + c] = zr[(i, c0 + c)];
-                    }
-                }
-                let mut acc = vec![0.0f64; w];
-                for h in self.reflectors.iter().rev() {
-                    let tail = &self.tails[h.at..h.at + h.len - 1];
-                    let base = h.row * w;
-                    acc.copy_from_slice(&zt[base..base + w]);
-                    for (t, &vt) in tail.iter().enumerate() {
-                        let row = &zt[base + (t + 1) * w..base + (t + 2) * w];
-                        for (a, z) in acc.iter_mut().zip(row) {
-                            *a += vt * z;
-                        }
-                    }
-                    for a in acc.iter_mut() {
-                        *a *= h.tau;
-                    }
-                    for (z, a) in zt[base..base + w].iter_mut().zip(&acc) {
-                        *z -= a;
-                    }
-                    for (t, &vt) in tail.iter().enumerate() {
-                        let row = &mut zt[base + (t + 1) * w..base + (t + 2) * w];
-                        for (z, a) in row.iter_mut().zip(&acc) {
-                            *z -= vt * a;
-                        }
-                    }
-                }
-                (c0, w, zt)
-            })
-            .collect();
-        for (c0, w, zt) in done {
-            for c in 0..w {
-                for i in 0..n {
-                    z[(i, c0 + c)] = zt[i * w + c];
-                }
+        t += 4;
+    }
+    while t < tail.len() {
+        let (v0, r0) = (tail[t], &rest[t]);
+        for l in 0..W {
+            acc[l] += v0 * r0[l];
+        }
+        t += 1;
+    }
+    for (h, a) in head.iter_mut().zip(acc.iter_mut()) {
+        *a *= tau;
+        *h -= *a;
+    }
+    for (row, &vt) in rest.iter_mut().zip(tail) {
+        for l in 0..W {
+            row[l] -= vt * acc[l];
+        }
+    }
+}
+
+/// Column blocks `(start, end, width)` of the stage-2 back-transformation:
+/// 128 columns each, the remainder in one block of 32 or 64.
+pub(crate) fn q2_blocks(r: usize) -> Vec<(usize, usize, usize)> {
+    let mut blocks = Vec::new();
+    let mut c0 = 0;
+    while c0 < r {
+        let width = match r - c0 {
+            left if left > 64 => 128,
+            left if left > 32 => 64,
+            _ => 32,
+        };
+        blocks.push((c0, (c0 + width).min(r), width));
+        c0 += width;
+    }
+    blocks
+}
+
+/// One column block after [`TwoStage::q2_block`].
+pub(crate) struct Q2Block {
+    c0: usize,
+    c1: usize,
+    width: usize,
+    zt: Vec<f64>,
+}
+
+impl Q2Block {
+    /// Writes the block back into its columns of `z`.
+    pub(crate) fn write(&self, mut z: MatMut<'_, f64>) {
+        for c in 0..self.c1 - self.c0 {
+            for i in 0..z.nrows() {
+                z[(i, self.c0 + c)] = self.zt[i * self.width + c];
             }
         }
-        if super::trace_on() {
-            eprintln!(
-                "mrdmd trace: n {n}: stage-2 reflectors on {r} vectors {:.2} s",
-                t0.elapsed().as_secs_f64()
-            );
+    }
+}
+
+/// Sweeps whose reflectors are applied together in the back-transformation.
+const APPLY_GROUP: usize = 32;
+
+impl TwoStage {
+    /// `zt ← Q₂ zt` for one block of rows of `W` entries.
+    ///
+    /// The reflectors are applied in an order that keeps a window of
+    /// `b + APPLY_GROUP` rows hot: sweeps in groups of [`APPLY_GROUP`], and
+    /// within a group step by step down the matrix. This is a reordering of
+    /// commuting factors of `Q₂ = ∏_j ∏_k H_{j,k}` (sweep `j`, chase step `k`,
+    /// rows `[j+1+kb, j+(k+1)b]`): `H_{j,k}` overlaps only `H_{j+i,k}`
+    /// (`0 < i < b`) and `H_{j+i,k−1}`, `H_{j+i,k−2}`, … of later sweeps, and
+    /// the group order (groups ascending; within a group steps descending,
+    /// sweeps ascending within a step) keeps every overlapping pair in its
+    /// original order. Applied to `zt`, the order is reversed.
+    fn apply_q2_block<const W: usize>(&self, zt: &mut [f64]) {
+        let nsweeps = self.sweeps.len();
+        let mut g_end = nsweeps;
+        while g_end > 0 {
+            let g0 = g_end.saturating_sub(APPLY_GROUP);
+            let mut cursor: Vec<usize> = vec![0; g_end - g0];
+            loop {
+                // the smallest pending step in the group
+                let mut k_min = usize::MAX;
+                for (jj, j) in (g0..g_end).enumerate() {
+                    let (refl, _) = &self.sweeps[j];
+                    if let Some(h) = refl.get(cursor[jj]) {
+                        k_min = k_min.min(h.row - j - 1);
+                    }
+                }
+                if k_min == usize::MAX {
+                    break;
+                }
+                // all reflectors of that step (row offsets within the step are
+                // multiples of b, so "row − j − 1" orders steps), latest sweep first
+                for (jj, j) in (g0..g_end).enumerate().rev() {
+                    let (refl, tails) = &self.sweeps[j];
+                    if let Some(h) = refl.get(cursor[jj]) {
+                        if h.row - j - 1 == k_min {
+                            let tail = &tails[h.at..h.at + h.len - 1];
+                            reflect_rows::<W>(&mut zt[h.row * W..(h.row + h.len) * W], tail, h.tau);
+                            cursor[jj] += 1;
+                        }
+                    }
+                }
+            }
+            g_end = g0;
         }
-        // stage 1, reverse panel order: z[row0..] ← (I − V S Vᵀ) z[row0..]
+    }
+
+    /// `z ← Q₁ z` (the stage-1 panels in reverse order, GEMMs).
+    pub(crate) fn apply_q1(&self, a: MatRef<'_, f64>, mut z: MatMut<'_, f64>, par: Par) {
+        let n = z.nrows();
+        // reverse panel order: z[row0..] ← (I − V S Vᵀ) z[row0..]
         for panel in self.panels.iter().rev() {
             let m = n - panel.row0;
             let nr = panel.nr();
@@ -463,6 +623,56 @@ impl TwoStage {
                 par,
             );
         }
+    }
+
+    /// `Q₂` applied to the columns `blk` of `z` (a row-major copy, so that a
+    /// reflector touches one contiguous piece).
+    pub(crate) fn q2_block(&self, z: MatRef<'_, f64>, blk: (usize, usize, usize)) -> Q2Block {
+        let (c0, c1, width) = blk;
+        let n = z.nrows();
+        // rows of exactly `width` entries (zero padding), so the kernel's
+        // loops have a compile-time trip count
+        let mut zt = vec![0.0f64; n * width];
+        for c in 0..c1 - c0 {
+            for i in 0..n {
+                zt[i * width + c] = z[(i, c0 + c)];
+            }
+        }
+        match width {
+            128 => self.apply_q2_block::<128>(&mut zt),
+            64 => self.apply_q2_block::<64>(&mut zt),
+            _ => self.apply_q2_block::<32>(&mut zt),
+        }
+        Q2Block { c0, c1, width, zt }
+    }
+
+    /// `z ← Q₁ Q₂ z` (`z`: eigenvectors of `T` as columns → those of `A`);
+    /// `a` is the matrix [`tridiagonalise`] overwrote.
+    pub(crate) fn apply_q(&self, a: MatRef<'_, f64>, mut z: MatMut<'_, f64>, par: Par) {
+        let n = z.nrows();
+        let r = z.ncols();
+        if r == 0 || n == 0 {
+            return;
+        }
+        let t0 = std::time::Instant::now();
+        // stage 2, reverse order, parallel over blocks of columns (row-major
+        // copy of each block so that a reflector touches one contiguous piece)
+        let blocks = q2_blocks(r);
+        let zr = z.rb();
+        let done: Vec<Q2Block> = blocks
+            .par_iter()
+            .map(|&blk| self.q2_block(zr, blk))
+            .collect();
+        for blk in done {
+            blk.write(z.rb_mut());
+        }
+        if super::trace_on() {
+            eprintln!(
+                "mrdmd trace: n {n}: stage-2 reflectors on {r} vectors {:.2} s",
+                t0.elapsed().as_secs_f64()
+            );
+        }
+        self.apply_q1(a, z, par);
     }
 }
 
@@ -568,6 +778,36 @@ mod tests {
                     (g - w).abs() < 1e-13 * scale * n as f64,
                     "n {n}: {g} vs {w}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn concurrent_sweeps_give_the_sequential_result_bit_for_bit() {
+        for &(n, b) in &[(300, 8), (257, 16), (100, 40)] {
+            let a = sym(n, 5 + n as u64);
+            let mut w = a.clone();
+            let _ = stage1(w.as_mut(), b, Par::Seq);
+            let ld = 2 * b + 1;
+            let mut ab = vec![0.0f64; n * ld];
+            for c in 0..n {
+                for i in c..(c + b + 1).min(n) {
+                    ab[c * (ld - 1) + i] = w[(i, c)];
+                }
+            }
+            let mut ab1 = ab.clone();
+            let s1 = stage2(&mut ab1, n, b, 1);
+            for threads in [2, 3, 4] {
+                let mut abt = ab.clone();
+                let st = stage2(&mut abt, n, b, threads);
+                assert!(ab1 == abt, "n {n} b {b} threads {threads}: band differs");
+                assert_eq!(s1.len(), st.len());
+                for ((r1, t1), (rt, tt)) in s1.iter().zip(&st) {
+                    assert!(t1 == tt && r1.len() == rt.len());
+                    for (x, y) in r1.iter().zip(rt) {
+                        assert!(x.row == y.row && x.len == y.len && x.tau == y.tau && x.at == y.at);
+                    }
+                }
             }
         }
     }
