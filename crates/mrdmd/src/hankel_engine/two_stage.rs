@@ -171,6 +171,8 @@ fn explicit_v(p: MatRef<'_, f64>, nr: usize) -> Mat<f64> {
 fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
     let n = a.nrows();
     let mut panels = Vec::new();
+    // the previous panel's (V, W) when its trailing update is deferred
+    let mut pending: Option<(Mat<f64>, Mat<f64>)> = None;
     let mut k = 0usize;
     while k + b + 1 < n {
         let row0 = k + b;
@@ -220,37 +222,96 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
             1.0,
             par,
         );
+        // the previous panel's update, not yet applied to A₂₂:
+        // Y −= Vₚ (Wₚᵀ V) + Wₚ (Vₚᵀ V) on these rows
+        if let Some((vp, wp)) = &pending {
+            let off = vp.nrows() - m;
+            let (vp, wp) = (vp.subrows(off, m), wp.subrows(off, m));
+            let wtv: Mat<f64> = wp.transpose() * &v;
+            let vtv: Mat<f64> = vp.transpose() * &v;
+            matmul(y.as_mut(), Accum::Add, vp, wtv.as_ref(), -1.0, par);
+            matmul(y.as_mut(), Accum::Add, wp, vtv.as_ref(), -1.0, par);
+        }
         let x: Mat<f64> = &y * &s;
         let vtx: Mat<f64> = v.transpose() * &x;
         let mm: Mat<f64> = s.transpose() * &vtx;
         let mut w = x;
         matmul(w.as_mut(), Accum::Add, v.as_ref(), mm.as_ref(), -0.5, par);
-        triangular::matmul(
-            a22.rb_mut(),
-            BlockStructure::TriangularLower,
-            Accum::Add,
-            v.as_ref(),
-            BlockStructure::Rectangular,
-            w.transpose(),
-            BlockStructure::Rectangular,
-            -1.0,
-            par,
-        );
-        triangular::matmul(
-            a22.rb_mut(),
-            BlockStructure::TriangularLower,
-            Accum::Add,
-            w.as_ref(),
-            BlockStructure::Rectangular,
-            v.transpose(),
-            BlockStructure::Rectangular,
-            -1.0,
-            par,
-        );
         panels.push(Panel { col: k, row0, s });
         k += b;
+        match pending.take() {
+            // two panels' updates at once: a rank-4b update (fatter GEMMs)
+            Some((vp, wp)) => {
+                let off = vp.nrows() - m;
+                let kp = vp.ncols();
+                let cat = |p: MatRef<'_, f64>, q: &Mat<f64>| {
+                    Mat::from_fn(m, kp + nr, |i, j| {
+                        if j < kp {
+                            p[(off + i, j)]
+                        } else {
+                            q[(i, j - kp)]
+                        }
+                    })
+                };
+                let (vv, ww) = (cat(vp.as_ref(), &v), cat(wp.as_ref(), &w));
+                sym_rank2k_lower(a22.rb_mut(), vv.as_ref(), ww.as_ref(), par);
+            }
+            None if k + b + 1 < n => {
+                // defer: only the next panel's columns are brought up to date
+                let bn = b.min(m);
+                let mut cols = a22.rb_mut().subcols_mut(0, bn);
+                let wt = w.subrows(0, bn).transpose().to_owned();
+                let vt = v.subrows(0, bn).transpose().to_owned();
+                matmul(
+                    cols.rb_mut(),
+                    Accum::Add,
+                    v.as_ref(),
+                    wt.as_ref(),
+                    -1.0,
+                    par,
+                );
+                matmul(
+                    cols.rb_mut(),
+                    Accum::Add,
+                    w.as_ref(),
+                    vt.as_ref(),
+                    -1.0,
+                    par,
+                );
+                pending = Some((v, w));
+            }
+            None => sym_rank2k_lower(a22.rb_mut(), v.as_ref(), w.as_ref(), par),
+        }
     }
+    // a deferred update is always taken by the next panel
+    debug_assert!(pending.is_none());
     panels
+}
+
+/// `A ← A − V Wᵀ − W Vᵀ` on the lower triangle of `A`.
+fn sym_rank2k_lower(mut a: MatMut<'_, f64>, v: MatRef<'_, f64>, w: MatRef<'_, f64>, par: Par) {
+    triangular::matmul(
+        a.rb_mut(),
+        BlockStructure::TriangularLower,
+        Accum::Add,
+        v,
+        BlockStructure::Rectangular,
+        w.transpose(),
+        BlockStructure::Rectangular,
+        -1.0,
+        par,
+    );
+    triangular::matmul(
+        a.rb_mut(),
+        BlockStructure::TriangularLower,
+        Accum::Add,
+        w,
+        BlockStructure::Rectangular,
+        v.transpose(),
+        BlockStructure::Rectangular,
+        -1.0,
+        par,
+    );
 }
 
 /// `x ↦ β e₀` by `H = I − τ v vᵀ`, `v₀ = 1` (LAPACK `dlarfg`): returns `τ`
