@@ -1,15 +1,19 @@
 //! Cost of faer's symmetric eigensolver at the sizes of the paper-scale
 //! mrDMD level-0 Gram matrix (n_snapshots − 1 = 8200) and below: full
 //! eigen-decomposition, eigenvalues only, and the Householder
-//! tridiagonalisation alone (the part the Hankel engine keeps).
+//! one-stage tridiagonalisation alone (what the Hankel engine used first),
+//! against the engine's own solver (`mrdmd::hankel_engine::symmetric_top_eigen`:
+//! two-stage reduction, every eigenvalue, the top `r` eigenvectors).
 //!
-//! Run: `cargo bench -p mrdmd --bench eigen_cost -- 2000 4000 8200`.
+//! Run: `cargo bench -p mrdmd --bench eigen_cost -- 2000 4000 8200`
+//! (`SKIP_FULL=1` skips faer's full eigen-decomposition, `TOP_R=536` sets
+//! the number of eigenvectors of the engine's solver).
 
 use std::time::Instant;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd::tridiag;
-use faer::{Mat, Par, Side};
+use faer::{Mat, Side};
 
 fn gram(n: usize) -> Mat<f64> {
     // a Gram-like SPD matrix: B^T B with B pseudo-random n × n
@@ -66,11 +70,24 @@ fn main() {
             None
         };
         let t_full = t.elapsed().as_secs_f64();
+        let r: usize = std::env::var("TOP_R")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(n / 16)
+            .min(n);
+        let mut a = g.clone();
+        let t = Instant::now();
+        let (ours, _) = mrdmd::hankel_engine::symmetric_top_eigen(a.as_mut(), r).unwrap();
+        let t_ours = t.elapsed().as_secs_f64();
+        let dmax = ours
+            .iter()
+            .zip(vals.iter().rev())
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f64, f64::max);
         println!(
-            "n={n}: eigenvalues only {t_vals:.2} s, tridiagonalisation {t_tri:.2} s, full eigen {t_full:.2} s (max {:.3e} {:?}) par {:?}",
+            "n={n}: faer eigenvalues only {t_vals:.2} s, faer one-stage tridiagonalisation {t_tri:.2} s, faer full eigen {t_full:.2} s (max {:.3e} {:?}); engine two-stage: every eigenvalue + top {r} vectors {t_ours:.2} s (max |Δλ| vs faer {dmax:.2e})",
             vals[n - 1],
             full,
-            Par::Seq
         );
     }
 }

@@ -167,6 +167,21 @@ pub(crate) fn deflated_quantile(
     steps: usize,
     seed: u64,
 ) -> Result<f64> {
+    let all = spectral_nodes(op, v, probes, steps, seed)?;
+    Ok(quantile_of(&all, above))
+}
+
+/// The stochastic Lanczos quadrature nodes of the spectrum of `op` deflated
+/// by the orthonormal columns of `v`: `(value, expected number of
+/// eigenvalues)` pairs, largest value first (the weights sum to
+/// `dim − v.ncols()`).
+pub(crate) fn spectral_nodes(
+    op: &dyn GramOperator,
+    v: &Mat<f64>,
+    probes: usize,
+    steps: usize,
+    seed: u64,
+) -> Result<Vec<(f64, f64)>> {
     let n = op.dim();
     let rest = (n - v.ncols()) as f64;
     let steps = steps.min(n - v.ncols()).max(1);
@@ -174,28 +189,36 @@ pub(crate) fn deflated_quantile(
         .into_par_iter()
         .map(|p| lanczos_nodes(op, v, steps, seed.wrapping_add(1 + p as u64)))
         .collect::<Result<_>>()?;
-    // (value, expected count) of all nodes, largest first
     let mut all: Vec<(f64, f64)> = nodes
         .into_iter()
         .flatten()
         .map(|(t, w)| (t, w * rest / probes as f64))
         .collect();
     all.sort_by(|a, b| b.0.total_cmp(&a.0));
+    Ok(all)
+}
+
+/// The value with `above` expected eigenvalues above it, from
+/// [`spectral_nodes`] (linear inside a node's mass).
+pub(crate) fn quantile_of(all: &[(f64, f64)], above: f64) -> f64 {
     let mut cum = 0.0;
     let mut prev_value = all.first().map(|a| a.0).unwrap_or(0.0);
-    for &(t, w) in &all {
+    for &(t, w) in all {
         if cum + w >= above {
-            // linear inside this node's mass, between the previous node and this one
             let frac = ((above - cum) / w).clamp(0.0, 1.0);
-            return Ok(prev_value + (t - prev_value) * frac);
+            return prev_value + (t - prev_value) * frac;
         }
         cum += w;
         prev_value = t;
     }
-    Ok(all.last().map(|a| a.0).unwrap_or(0.0))
+    all.last().map(|a| a.0).unwrap_or(0.0)
 }
 
-/// Gauss nodes and weights of `P G P` for one random start vector.
+/// Expected number of eigenvalues above `t`, from [`spectral_nodes`].
+pub(crate) fn count_above(all: &[(f64, f64)], t: f64) -> f64 {
+    all.iter().filter(|a| a.0 > t).map(|a| a.1).sum()
+}
+
 fn lanczos_nodes(
     op: &dyn GramOperator,
     v: &Mat<f64>,

@@ -66,6 +66,14 @@ use crate::{ModeKind, Rank};
 
 use ops::HankelOps;
 
+/// All eigenvalues (non-increasing) of the symmetric matrix in `a` (lower
+/// triangle read, `a` destroyed) and the eigenvectors of its `r` largest:
+/// the engine's Gram solver (two-stage tridiagonalisation from 512 rows up,
+/// see `two_stage.rs`), public for benchmarks and checks.
+pub fn symmetric_top_eigen(a: faer::MatMut<'_, f64>, r: usize) -> Result<(Vec<f64>, Mat<f64>)> {
+    symeig::top_eigen(a, |v| r.min(v.len()))
+}
+
 /// How the rank rule and the top singular vectors are computed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[non_exhaustive]
@@ -80,14 +88,23 @@ pub enum HankelMode {
     /// stochastic Lanczos quadrature of the deflated spectrum (an estimate),
     /// the energy rule from `trace(XᵀX)` (exact up to the Krylov tolerance),
     /// a fixed rank exactly. [`Rank::Full`](crate::Rank::Full), and ranks
-    /// above a quarter of the bin, use the exact path. Narrower bins use the
-    /// exact path too.
+    /// above a quarter of the bin or above [`FAST_MAX_RANK`], use the exact
+    /// path. Narrower bins use the exact path too.
     Fast,
 }
 
 /// Bins with more `X` columns than this use the Krylov path in
 /// [`HankelMode::Fast`].
 pub const FAST_MIN_COLUMNS: usize = 1024;
+
+/// Largest number of top eigenpairs the fast mode computes by block Krylov
+/// iteration with FFT products; a rank rule that needs more falls back to
+/// the exact path. Measured on the project machine: Krylov for rank 108 of a
+/// 1026-column bin took 3.8 s against 0.2 s exact; 14 s of attempts up to
+/// 128 vectors preceded the exact path at 2051 columns; only ranks of a few
+/// tens at thousands of columns pay (`fixed:20` at paper scale: 6.6 s
+/// against ≈ 35 s exact).
+pub const FAST_MAX_RANK: usize = 32;
 
 /// Relative eigen-residual `‖Gv − θv‖ ≤ tol·θ` accepted by the fast mode.
 const FAST_TOL: f64 = 1e-9;
@@ -453,7 +470,8 @@ impl krylov::GramOperator for BinOperator<'_> {
 }
 
 /// The fast mode's rank and top eigenpairs, or `None` for the exact path
-/// (full rank, or a rank above a quarter of the singular values).
+/// (full rank, or a rank above a quarter of the singular values or above
+/// [`FAST_MAX_RANK`]).
 #[allow(clippy::type_complexity)]
 fn fast_top(
     ops: &HankelOps,
@@ -466,7 +484,9 @@ fn fast_top(
 ) -> Result<Option<(usize, Vec<f64>, Mat<f64>)>> {
     let op = BinOperator { ops, corr, data };
     let n_sigma = rows.min(nx);
-    let cap = n_sigma / 4;
+    // beyond FAST_MAX_RANK top eigenpairs the exact path (two-stage
+    // reduction) is faster than block Krylov with FFT products
+    let cap = (n_sigma / 4).min(FAST_MAX_RANK);
     let finish = |top: krylov::TopPairs, r: usize| {
         let sigma: Vec<f64> = top.values[..r].iter().map(|&l| l.max(0.0).sqrt()).collect();
         let mut r = r;
@@ -520,6 +540,15 @@ fn fast_top(
         Rank::OptimalHardThreshold => {
             let (a, b) = if rows <= nx { (rows, nx) } else { (nx, rows) };
             let omega = crate::rank::omega_of_beta(a as f64 / b as f64);
+            // a first estimate of the retained rank from the whole spectrum's
+            // quadrature: far above what block Krylov can deliver quickly →
+            // the exact path at once
+            let nodes = krylov::spectral_nodes(&op, &Mat::zeros(nx, 0), 6, 50, seed ^ 0x5A5A)?;
+            let med = krylov::quantile_of(&nodes, n_sigma as f64 / 2.0);
+            let tau2 = omega * omega * med.max(0.0);
+            if krylov::count_above(&nodes, tau2) > cap as f64 {
+                return Ok(None);
+            }
             let mut k = 16usize;
             loop {
                 let top = krylov::top_eigenpairs(&op, k.min(cap.max(1)), FAST_TOL, seed)?;
