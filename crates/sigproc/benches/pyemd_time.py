@@ -1,7 +1,7 @@
 """Times PyEMD 1.10.0 on the signal of benches/emd.rs (bit-identical) and
 checks gearscope's EMD against it when gearscope is importable.
 
-Run: /work/main/.venv/bin/python crates/sigproc/benches/pyemd_time.py
+Run: .venv/bin/python crates/sigproc/benches/pyemd_time.py
 """
 import time
 

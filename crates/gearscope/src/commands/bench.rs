@@ -57,7 +57,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 7)]
     pub seed: u64,
     /// Python interpreter with PyDMD ("none" to skip PyDMD).
-    #[arg(long, default_value = "/work/main/.venv/bin/python")]
+    #[arg(long, default_value = ".venv/bin/python")]
     pub python: String,
     /// The PyDMD timing script.
     #[arg(long, default_value = "tests/oracle/bench_pydmd.py")]

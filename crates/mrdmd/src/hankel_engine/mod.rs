@@ -391,17 +391,59 @@ impl BinData {
     }
 }
 
+/// `Ψ⁻¹ q` by LU when `Ψ` (square) is provably far from numpy's
+/// least-squares cut-off, `None` otherwise (then the SVD decides).
+///
+/// The eigenvalues of `ΨᴴΨ` are `σ²` to an absolute error of about
+/// `ε‖Ψ‖²`, so `λ_min > 10⁻¹² λ_max` proves `σ_min/σ_max > 10⁻⁶` (up to a
+/// relative `10⁻⁴`); when that also exceeds `10⁴` times numpy's relative
+/// cut-off `ε·max(rows, r)`, no singular value is truncated and the
+/// minimum-norm least-squares solution is the unique solution of `Ψ c = q`.
+/// Both are backward stable: they agree to `O(κ ε)` ≤ 10⁻⁹ relative. (At
+/// paper scale with 2244 modes this replaces a 39 s complex SVD.)
+fn well_conditioned_solve(psi: &Mat<c64>, q: &[f64], rows: usize) -> Result<Option<Vec<c64>>> {
+    let r = psi.ncols();
+    let gram: Mat<c64> = psi.adjoint() * psi;
+    let lam = gram
+        .self_adjoint_eigenvalues(Side::Lower)
+        .map_err(|_| Error::NoConvergence("the amplitude conditioning check"))?;
+    let (lo, hi) = (lam[0], lam[r - 1]);
+    let ratio = if hi > 0.0 && lo > 0.0 {
+        (lo / hi).sqrt()
+    } else {
+        0.0
+    };
+    let cutoff = f64::EPSILON * rows.max(r) as f64;
+    if !(lo > 1e-12 * hi && ratio > 1e4 * cutoff) {
+        return Ok(None);
+    }
+    let rhs = Mat::<c64>::from_fn(r, 1, |i, _| c64::new(q[i], 0.0));
+    let c = faer::linalg::solvers::Solve::solve(&psi.partial_piv_lu(), &rhs);
+    let c: Vec<c64> = (0..r).map(|i| c[(i, 0)]).collect();
+    Ok(c.iter()
+        .all(|z| z.re.is_finite() && z.im.is_finite())
+        .then_some(c))
+}
+
 /// Minimum-norm least squares of the bin's modes against `x₀`.
 ///
 /// `sb = BᵀB` (`r × r`), `bx = Bᵀx₀`, modes `Φ = B W`; numpy's cut-off with
 /// `rows` the length of a mode.
 fn amplitudes(sb: &Mat<f64>, bx: &[f64], w: &Mat<c64>, rows: usize) -> Result<Vec<c64>> {
     let r = w.ncols();
-    let evd = sb
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|_| Error::NoConvergence("the amplitude Gram eigen-decomposition"))?;
-    let mu: Vec<f64> = evd.S().column_vector().iter().copied().collect();
-    let p = evd.U();
+    // BᵀB = I (projected modes): P = I, μ = 1 without an eigen-decomposition
+    let identity = (0..r).all(|j| (0..r).all(|i| sb[(i, j)] == if i == j { 1.0 } else { 0.0 }));
+    let (mu, p): (Vec<f64>, Mat<f64>) = if identity {
+        (vec![1.0; r], Mat::identity(r, r))
+    } else {
+        let evd = sb
+            .self_adjoint_eigen(Side::Lower)
+            .map_err(|_| Error::NoConvergence("the amplitude Gram eigen-decomposition"))?;
+        (
+            evd.S().column_vector().iter().copied().collect(),
+            evd.U().to_owned(),
+        )
+    };
     let mu_max = mu.iter().copied().fold(0.0, f64::max);
     let keep: Vec<usize> = (0..mu.len())
         .filter(|&k| mu[k] > mu_max * f64::EPSILON * r as f64)
@@ -423,6 +465,11 @@ fn amplitudes(sb: &Mat<f64>, bx: &[f64], w: &Mat<c64>, rows: usize) -> Result<Ve
         .iter()
         .map(|&k| (0..r).map(|t| p[(t, k)] * bx[t]).sum::<f64>() / mu[k].sqrt())
         .collect();
+    if kk == r {
+        if let Some(c) = well_conditioned_solve(&psi, &qx, rows)? {
+            return Ok(c);
+        }
+    }
     let svd = psi
         .thin_svd()
         .map_err(|_| Error::NoConvergence("the least-squares SVD"))?;
@@ -941,5 +988,76 @@ impl TimeDelayMrdmd for HankelEngine {
             residuals,
             components,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rnd(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed | 1;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
+    /// The LU shortcut gives the SVD path's amplitudes when `W` is well
+    /// conditioned, and declines when a singular value is near the cut-off.
+    #[test]
+    fn amplitudes_by_lu_match_the_svd_path() {
+        for (r, seed) in [(5usize, 1u64), (40, 2), (120, 3)] {
+            let mut g = rnd(seed);
+            let w = Mat::<c64>::from_fn(r, r, |_, _| c64::new(g(), g()));
+            let bx: Vec<f64> = (0..r).map(|_| g()).collect();
+            let sb = Mat::<f64>::identity(r, r);
+            let fast = amplitudes(&sb, &bx, &w, 1000).unwrap();
+            assert!(well_conditioned_solve(&w, &bx, 1000).unwrap().is_some());
+            // the minimum-norm least-squares solution by the SVD
+            let svd = w.thin_svd().unwrap();
+            let (u, sv, v) = (svd.U(), svd.S().column_vector(), svd.V());
+            let slow: Vec<c64> = (0..r)
+                .map(|j| {
+                    (0..r)
+                        .map(|q| {
+                            let uq: c64 = (0..r).map(|a| u[(a, q)].conj() * bx[a]).sum();
+                            v[(j, q)] * uq / sv[q].re
+                        })
+                        .sum()
+                })
+                .collect();
+            let num: f64 = fast
+                .iter()
+                .zip(&slow)
+                .map(|(a, b)| (a - b).norm_sqr())
+                .sum();
+            let den: f64 = slow.iter().map(|b| b.norm_sqr()).sum();
+            assert!(
+                (num / den).sqrt() < 1e-10,
+                "r {r}: {:e}",
+                (num / den).sqrt()
+            );
+            // W Φ-solve residual: W c = bx
+            for i in 0..r {
+                let mut acc = c64::new(0.0, 0.0);
+                for j in 0..r {
+                    acc += w[(i, j)] * fast[j];
+                }
+                assert!((acc - c64::new(bx[i], 0.0)).norm() < 1e-9);
+            }
+        }
+        // a rank-deficient W: the shortcut declines, the SVD path truncates
+        let r = 30;
+        let mut g = rnd(9);
+        let u = Mat::<c64>::from_fn(r, 2, |_, _| c64::new(g(), g()));
+        let v = Mat::<c64>::from_fn(2, r, |_, _| c64::new(g(), g()));
+        let w: Mat<c64> = &u * &v;
+        let q: Vec<f64> = (0..r).map(|_| g()).collect();
+        assert!(well_conditioned_solve(&w, &q, 1000).unwrap().is_none());
+        let a = amplitudes(&Mat::<f64>::identity(r, r), &q, &w, 1000).unwrap();
+        assert!(a.iter().all(|z| z.re.is_finite() && z.im.is_finite()));
     }
 }
