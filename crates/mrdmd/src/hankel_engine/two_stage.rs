@@ -761,7 +761,13 @@ mod tests {
         let ts = tridiagonalise(w.as_mut(), b, Par::Seq);
         let mut q = Mat::<f64>::identity(n, n);
         ts.apply_q(w.as_ref(), q.as_mut(), Par::Seq);
-        let t = Mat::from_fn(n, n, |i, j| {
+        (q, dense_t(&ts))
+    }
+
+    /// `T` as a dense matrix.
+    fn dense_t(ts: &TwoStage) -> Mat<f64> {
+        let n = ts.diag.len();
+        Mat::from_fn(n, n, |i, j| {
             if i == j {
                 ts.diag[i]
             } else if i == j + 1 {
@@ -771,8 +777,7 @@ mod tests {
             } else {
                 0.0
             }
-        });
-        (q, t)
+        })
     }
 
     fn max_abs(m: &Mat<f64>) -> f64 {
@@ -821,17 +826,7 @@ mod tests {
             let want = a.self_adjoint_eigenvalues(Side::Lower).unwrap();
             let mut w = a.clone();
             let ts = tridiagonalise(w.as_mut(), b, Par::rayon(2));
-            let t = Mat::from_fn(n, n, |i, j| {
-                if i == j {
-                    ts.diag[i]
-                } else if i == j + 1 {
-                    ts.off[j]
-                } else if j == i + 1 {
-                    ts.off[i]
-                } else {
-                    0.0
-                }
-            });
+            let t = dense_t(&ts);
             let got = t.self_adjoint_eigenvalues(Side::Lower).unwrap();
             let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             for (g, w) in got.iter().zip(&want) {
