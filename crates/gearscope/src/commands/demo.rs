@@ -70,7 +70,7 @@ pub struct DemoArgs {
     #[arg(long, default_value = "gearscope-demo")]
     pub out: PathBuf,
     /// Reduced configuration for a fast look (first 6000 samples, delay 4800, L = 7, dense engine; about 1.5 min on 2 shared cores).
-    /// Without it the paper configuration runs when the hankel engine exists (about 8 minutes per signal, 9 signals, on 2 cores).
+    /// Without it the paper configuration runs on the hankel engine (9 paper-scale mrDMD runs: 41 min measured on 2 shared cores).
     #[arg(long)]
     pub quick: bool,
 }
