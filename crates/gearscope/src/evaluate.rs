@@ -526,15 +526,33 @@ pub fn run(
         .collect()
 }
 
+/// `0.42` as `42 %` (`–` for NaN).
+fn pct(v: f64) -> String {
+    if v.is_nan() {
+        "–".to_string()
+    } else {
+        format!("{:.0} %", 100.0 * v)
+    }
+}
+
+/// The cells of one headline row: wind, method, AUC mean / min, detection
+/// rate, measured false alarms, median angle error, located within ±5°.
+fn metrics_cells(wind: &str, m: &Metrics) -> Vec<String> {
+    vec![
+        wind.to_string(),
+        m.method.name().to_string(),
+        format!("{:.3} / {:.3}", m.auc, m.auc_min),
+        pct(m.detection_rate),
+        pct(m.false_alarm_rate),
+        m.angle_error_median
+            .map(|v| format!("{v:.1}°"))
+            .unwrap_or_else(|| "–".into()),
+        m.located_within_5deg.map(pct).unwrap_or_else(|| "–".into()),
+    ]
+}
+
 /// The headline table (per wind speed and method) as Markdown.
 pub fn markdown_table(ev: &Evaluation) -> String {
-    let pct = |v: f64| {
-        if v.is_nan() {
-            "–".to_string()
-        } else {
-            format!("{:.0} %", 100.0 * v)
-        }
-    };
     let mut s = String::new();
     s.push_str(&format!(
         "| wind | method | AUC (mean / min over scenarios) | detection rate at α = {} | false alarms (measured) | median angle error | located within ±5° |\n|---|---|---|---|---|---|---|\n",
@@ -542,18 +560,7 @@ pub fn markdown_table(ev: &Evaluation) -> String {
     ));
     for (w, rows) in &ev.by_wind {
         for m in rows {
-            s.push_str(&format!(
-                "| {w} | {} | {:.3} / {:.3} | {} | {} | {} | {} |\n",
-                m.method.name(),
-                m.auc,
-                m.auc_min,
-                pct(m.detection_rate),
-                pct(m.false_alarm_rate),
-                m.angle_error_median
-                    .map(|v| format!("{v:.1}°"))
-                    .unwrap_or_else(|| "–".into()),
-                m.located_within_5deg.map(pct).unwrap_or_else(|| "–".into()),
-            ));
+            s.push_str(&format!("| {} |\n", metrics_cells(w, m).join(" | ")));
         }
     }
     s
@@ -615,21 +622,10 @@ pub fn recorded_headline() -> anyhow::Result<RecordedHeadline> {
 /// The recorded headline as a report table.
 pub fn recorded_headline_table() -> anyhow::Result<crate::report::Table> {
     let h = recorded_headline()?;
-    let pct = |v: f64| format!("{:.0} %", 100.0 * v);
     let mut rows = Vec::new();
     for (w, ms) in &h.by_wind {
         for m in ms {
-            rows.push(vec![
-                w.clone(),
-                m.method.name().to_string(),
-                format!("{:.3} / {:.3}", m.auc, m.auc_min),
-                pct(m.detection_rate),
-                pct(m.false_alarm_rate),
-                m.angle_error_median
-                    .map(|v| format!("{v:.1}°"))
-                    .unwrap_or_else(|| "–".into()),
-                m.located_within_5deg.map(pct).unwrap_or_else(|| "–".into()),
-            ]);
+            rows.push(metrics_cells(w, m));
         }
     }
     Ok(crate::report::Table {

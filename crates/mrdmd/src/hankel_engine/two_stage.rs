@@ -580,7 +580,7 @@ fn reflect_rows<const W: usize>(rows: &mut [f64], tail: &[f64], tau: f64) {
 
 /// Column blocks `(start, end, width)` of the stage-2 back-transformation:
 /// 128 columns each, the remainder in one block of 32 or 64.
-pub(crate) fn q2_blocks(r: usize) -> Vec<(usize, usize, usize)> {
+fn q2_blocks(r: usize) -> Vec<(usize, usize, usize)> {
     let mut blocks = Vec::new();
     let mut c0 = 0;
     while c0 < r {
@@ -596,7 +596,7 @@ pub(crate) fn q2_blocks(r: usize) -> Vec<(usize, usize, usize)> {
 }
 
 /// One column block after [`TwoStage::q2_block`].
-pub(crate) struct Q2Block {
+struct Q2Block {
     c0: usize,
     c1: usize,
     width: usize,
@@ -605,7 +605,7 @@ pub(crate) struct Q2Block {
 
 impl Q2Block {
     /// Writes the block back into its columns of `z`.
-    pub(crate) fn write(&self, mut z: MatMut<'_, f64>) {
+    fn write(&self, mut z: MatMut<'_, f64>) {
         for c in 0..self.c1 - self.c0 {
             for i in 0..z.nrows() {
                 z[(i, self.c0 + c)] = self.zt[i * self.width + c];
@@ -665,7 +665,7 @@ impl TwoStage {
     }
 
     /// `z ← Q₁ z` (the stage-1 panels in reverse order, GEMMs).
-    pub(crate) fn apply_q1(&self, a: MatRef<'_, f64>, mut z: MatMut<'_, f64>, par: Par) {
+    fn apply_q1(&self, a: MatRef<'_, f64>, mut z: MatMut<'_, f64>, par: Par) {
         let n = z.nrows();
         // reverse panel order: z[row0..] ← (I − V S Vᵀ) z[row0..]
         for panel in self.panels.iter().rev() {
@@ -688,7 +688,7 @@ impl TwoStage {
 
     /// `Q₂` applied to the columns `blk` of `z` (a row-major copy, so that a
     /// reflector touches one contiguous piece).
-    pub(crate) fn q2_block(&self, z: MatRef<'_, f64>, blk: (usize, usize, usize)) -> Q2Block {
+    fn q2_block(&self, z: MatRef<'_, f64>, blk: (usize, usize, usize)) -> Q2Block {
         let (c0, c1, width) = blk;
         let n = z.nrows();
         // rows of exactly `width` entries (zero padding), so the kernel's
