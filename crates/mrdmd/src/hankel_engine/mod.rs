@@ -391,6 +391,29 @@ impl BinData {
     }
 }
 
+/// `Ã = Σ⁻¹ Vᵀ XᵀȲ V Σ⁻¹` from the eigenvectors alone, with no product by a
+/// Gram matrix (`2nr²` flops instead of `2n²r + 2nr²`).
+///
+/// The bin's shifted snapshots are the unshifted ones moved one column left
+/// plus the last snapshot: `Ȳ = X S + x_n e_{n−1}ᵀ` (`S` ones on the
+/// sub-diagonal), so `XᵀȲ V = G S V + g eᵀ_{n−1}V` with `g = Xᵀ x_n`
+/// (`g_last`, one column of `XᵀȲ`). `V` holds eigenvectors of `G = XᵀX`,
+/// `Vᵀ G = Σ² Vᵀ`, hence
+/// `Ã = Σ (Vᵀ S V) Σ⁻¹ + (Σ⁻¹ Vᵀ g)(V[n−1, :] Σ⁻¹)`, with
+/// `(Vᵀ S V)_{kl} = Σ_{i≥1} V_{ik} V_{i−1,l}`.
+///
+/// Accuracy: dropping the residual `R = G V − V Σ²` (`‖R‖ ≤ c ε ‖G‖` for a
+/// backward-stable eigensolver) perturbs `Ã_{kl}` by `O(ε σ₁² / (σ_k σ_l))`,
+/// the same order as the rounding of the product `Vᵀ (XᵀȲ V)` it replaces.
+fn atilde_by_shift(v: &Mat<f64>, sigma: &[f64], g_last: &Mat<f64>) -> Mat<f64> {
+    let (n, r) = (v.nrows(), v.ncols());
+    let vsv: Mat<f64> = v.as_ref().subrows(1, n - 1).transpose() * v.as_ref().subrows(0, n - 1);
+    let vg: Mat<f64> = v.transpose() * g_last;
+    Mat::from_fn(r, r, |k, l| {
+        sigma[k] * vsv[(k, l)] / sigma[l] + vg[(k, 0)] / sigma[k] * v[(n - 1, l)] / sigma[l]
+    })
+}
+
 /// `Ψ⁻¹ q` by LU when `Ψ` (square) is provably far from numpy's
 /// least-squares cut-off, `None` otherwise (then the SVD decides).
 ///
@@ -452,19 +475,20 @@ fn amplitudes(sb: &Mat<f64>, bx: &[f64], w: &Mat<c64>, rows: usize) -> Result<Ve
     if kk == 0 {
         return Ok(vec![c64::new(0.0, 0.0); r]);
     }
-    // Ψ = diag(√μ) Pᵀ W, qx = diag(μ^-½) Pᵀ bx
-    let psi = Mat::<c64>::from_fn(kk, r, |a, j| {
-        let k = keep[a];
-        let mut acc = c64::new(0.0, 0.0);
-        for t in 0..r {
-            acc += w[(t, j)] * p[(t, k)];
-        }
-        acc * mu[k].sqrt()
-    });
-    let qx: Vec<f64> = keep
-        .iter()
-        .map(|&k| (0..r).map(|t| p[(t, k)] * bx[t]).sum::<f64>() / mu[k].sqrt())
-        .collect();
+    // Ψ = diag(√μ) Pᵀ W, qx = diag(μ^-½) Pᵀ bx (Ψ = W, qx = bx when P = I)
+    let (psi, qx) = if identity {
+        (w.clone(), bx.to_vec())
+    } else {
+        let pk = Mat::<c64>::from_fn(kk, r, |a, t| {
+            c64::new(p[(t, keep[a])] * mu[keep[a]].sqrt(), 0.0)
+        });
+        let psi: Mat<c64> = &pk * w;
+        let qx: Vec<f64> = keep
+            .iter()
+            .map(|&k| (0..r).map(|t| p[(t, k)] * bx[t]).sum::<f64>() / mu[k].sqrt())
+            .collect();
+        (psi, qx)
+    };
     if kk == r {
         if let Some(c) = well_conditioned_solve(&psi, &qx, rows)? {
             return Ok(c);
@@ -740,9 +764,11 @@ fn fit_bin(
         return Ok(empty(0));
     }
 
-    // 2. the Gram again (the first copy holds the Householder vectors), or
-    //    its products by FFT in the fast mode
-    let g = (!use_operator).then(|| data.gram(ops));
+    // 2. Ã = Σ⁻¹ Vᵀ XᵀȲ V Σ⁻¹. Exact modes need `ȲᵀȲ V` too: the Gram
+    //    again (the first copy holds the Householder vectors). The fast
+    //    mode's products are FFTs (no Gram matrix).
+    let exact_modes = options.dmd.modes == ModeKind::Exact;
+    let g = (!use_operator && exact_modes).then(|| data.gram(ops));
     let apply = |a: usize, b: usize, m: &Mat<f64>| -> Mat<f64> {
         match &g {
             Some(g) => g.as_ref().submatrix(a, b, nx, nx) * m,
@@ -751,9 +777,14 @@ fn fit_bin(
     };
     // V Σ⁻¹
     let vs = Mat::from_fn(nx, r, |i, k| v[(i, k)] / sigma[k]);
-    let gxy_vs = apply(0, 1, &vs);
-    let atilde: Mat<f64> = vs.transpose() * &gxy_vs;
-    trace.mark("Gram again, XᵀȲ V Σ⁻¹, Ã");
+    let atilde: Mat<f64> = if use_operator || exact_modes {
+        let gxy_vs = apply(0, 1, &vs);
+        vs.transpose() * &gxy_vs
+    } else {
+        let e_last = Mat::from_fn(nx, 1, |i, _| if i + 1 == nx { 1.0 } else { 0.0 });
+        atilde_by_shift(&v, &sigma, &apply(0, 1, &e_last))
+    };
+    trace.mark("XᵀȲ V Σ⁻¹, Ã");
     let (eigenvalues, w) = eigen_unit(atilde.as_ref())?;
     trace.mark("eigen-decomposition of Ã");
 

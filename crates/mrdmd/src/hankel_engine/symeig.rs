@@ -22,8 +22,18 @@ use crate::error::{Error, Result};
 /// ([`two_stage`]); smaller ones by faer's one-stage reduction.
 pub(crate) const TWO_STAGE_MIN: usize = 512;
 
-/// Bandwidth of the two-stage reduction's intermediate band matrix.
-pub(crate) const TWO_STAGE_BAND: usize = 64;
+/// Bandwidth of the two-stage reduction's intermediate band matrix: a wider
+/// band makes stage 1's GEMMs fatter and stage 2's bulge chasing (`≈ 6bn²`
+/// flops, memory-bound) dearer. Measured on the project machine (level-0
+/// reduction of the benchmark signals): `n = 2050` 0.77 s with `b = 32`,
+/// 0.84 s with 64; `n = 4100` 4.63 s / 4.65 s; `n = 8200` 32.4 s / 29.8 s.
+pub(crate) fn two_stage_band(n: usize) -> usize {
+    if n < 4096 {
+        32
+    } else {
+        64
+    }
+}
 
 /// Eigenvalues (non-increasing) of the symmetric matrix in `a` (lower
 /// triangle read, `a` destroyed) and the eigenvectors of the `choose(values)`
@@ -45,7 +55,7 @@ pub(crate) fn top_eigen(
     if n >= TWO_STAGE_MIN {
         let tr = super::trace_on();
         let t0 = std::time::Instant::now();
-        let ts = two_stage::tridiagonalise(a.rb_mut(), TWO_STAGE_BAND, par);
+        let ts = two_stage::tridiagonalise(a.rb_mut(), two_stage_band(n), par);
         let mut off = ts.off.clone();
         off.push(0.0);
         let t1 = std::time::Instant::now();
@@ -177,6 +187,7 @@ fn tridiagonal_top_vectors(d: &[f64], e: &[f64], r: usize) -> Result<Mat<f64>> {
 /// Inverse iteration on the tridiagonal `(d, e)` (`e.len() == n − 1`) for the
 /// eigenvalues `lambdas` (non-increasing): unit eigenvectors as columns.
 /// `on_vector(k, z_k)` is called as each vector is finished.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub(crate) fn inverse_iteration(
     d: &[f64],
     e: &[f64],
@@ -256,6 +267,8 @@ pub(crate) fn inverse_iteration(
 const INVERSE_ITERATIONS: usize = 3;
 
 /// `aᵀb` with eight partial sums (vectorises; a plain `sum()` of f64 does not).
+/// Inlined into its callers so that it takes their instruction set.
+#[inline(always)]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0f64; 8];
     let (ac, at) = a.split_at(a.len() / 8 * 8);
@@ -272,6 +285,7 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     s
 }
 
+#[inline(always)]
 fn normalise(x: &mut [f64]) {
     let nrm = dot(x, x).sqrt();
     if nrm > 0.0 && nrm.is_finite() {

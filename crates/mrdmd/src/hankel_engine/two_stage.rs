@@ -40,6 +40,7 @@ use faer::prelude::{Reborrow, ReborrowMut};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 use super::symeig::dot;
+use multiversion::multiversion;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -317,9 +318,10 @@ fn sym_rank2k_lower(mut a: MatMut<'_, f64>, v: MatRef<'_, f64>, w: MatRef<'_, f6
 /// `x ↦ β e₀` by `H = I − τ v vᵀ`, `v₀ = 1` (LAPACK `dlarfg`): returns `τ`
 /// (0 when `x` is already a multiple of `e₀`), `x[0] = β`, `x[1..]` = tail
 /// of `v`.
+#[inline(always)]
 fn householder(x: &mut [f64]) -> f64 {
     let alpha = x[0];
-    let xnorm = x[1..].iter().map(|v| v * v).sum::<f64>().sqrt();
+    let xnorm = dot(&x[1..], &x[1..]).sqrt();
     if xnorm == 0.0 {
         return 0.0;
     }
@@ -352,6 +354,7 @@ unsafe impl Send for Band {}
 impl Band {
     /// Rows `i..i+len` of column `c` (all within the column's slot).
     #[allow(clippy::mut_from_ref)]
+    #[inline(always)]
     fn col(&self, i: usize, c: usize, len: usize) -> &mut [f64] {
         let at = c * self.st + i;
         assert!(i >= c && i + len <= c + self.st + 1 && at + len <= self.len);
@@ -417,6 +420,10 @@ fn stage2(ab: &mut [f64], n: usize, b: usize, threads: usize) -> Vec<(Vec<Reflec
 /// One sweep `j`: reduces column `j` to tridiagonal form and chases the
 /// bulge to the end of the band. `prev` is the previous sweep's count of
 /// finished steps (`usize::MAX` when done), `mine` this sweep's.
+///
+/// Compiled twice, for baseline x86-64 (SSE2) and for AVX2, chosen at run
+/// time; no fused multiply–add is used, so both give the same bits.
+#[multiversion(targets("x86_64+avx2+fma"))]
 fn sweep(
     band: &Band,
     n: usize,
@@ -472,14 +479,14 @@ fn sweep(
                 p.iter_mut().for_each(|x| *x = 0.0);
                 for u in 0..len {
                     let colu = band.col(r0 + u, r0 + u, len - u);
-                    // colu[t − u] = C(t, u), t ≥ u
+                    // colu[t − u] = C(t, u), t ≥ u: the column's share of
+                    // p[u..] (an axpy) and p[u] += C(u+1.., u)ᵀ v[u+1..]
+                    // (a dot with independent partial sums): both vectorise
                     let vu = v[u];
-                    let mut acc = colu[0] * vu;
-                    for (t, cu) in (u + 1..len).zip(&colu[1..]) {
-                        p[t] += cu * vu;
-                        acc += cu * v[t];
+                    for (pt, cu) in p[u..].iter_mut().zip(colu.iter()) {
+                        *pt += cu * vu;
                     }
-                    p[u] += acc;
+                    p[u] += dot(&colu[1..], &v[u + 1..]);
                 }
                 let mut pv = 0.0;
                 for t in 0..len {
@@ -540,43 +547,43 @@ fn sweep(
     (reflectors, tails)
 }
 
-/// Columns per block in the stage-2 back-transformation (a block of `b`
-/// rows of it stays in L1).
-
 /// `rows ← H rows`, `H = I − τ v vᵀ`, `v = [1, tail]`, on `len` rows of
-/// `W` entries: `a = τ vᵀ rows`, `rows −= v a`, four rows at a
-/// time so that the accumulator stays in registers.
+/// `W` entries: `a = τ vᵀ rows`, `rows −= v a`, in chunks of
+/// [`REFLECT_LANES`] columns whose accumulators stay in registers while the
+/// reflector's rows stream past (twice: the product, then the update).
+/// The AVX2 clone fuses multiplies and adds.
+#[multiversion(targets("x86_64+avx2+fma"))]
 fn reflect_rows<const W: usize>(rows: &mut [f64], tail: &[f64], tau: f64) {
+    let fused = multiversion::target::target_cfg_f!(target_feature = "fma");
+    let madd = |a: f64, b: f64, c: f64| if fused { a.mul_add(b, c) } else { a * b + c };
     let (head, rest) = rows.split_at_mut(W);
-    let head: &mut [f64; W] = head.try_into().expect("one row");
     let (rest, _) = rest.as_chunks_mut::<W>();
-    let mut acc: [f64; W] = *head;
-    let mut t = 0;
-    while t + 4 <= tail.len() {
-        let (v0, v1, v2, v3) = (tail[t], tail[t + 1], tail[t + 2], tail[t + 3]);
-        let (r0, r1, r2, r3) = (&rest[t], &rest[t + 1], &rest[t + 2], &rest[t + 3]);
-        for l in 0..W {
-            acc[l] += v0 * r0[l] + v1 * r1[l] + v2 * r2[l] + v3 * r3[l];
+    for c in (0..W).step_by(REFLECT_LANES) {
+        let mut acc: [f64; REFLECT_LANES] = head[c..c + REFLECT_LANES]
+            .try_into()
+            .expect("W is a multiple of the lane count");
+        for (row, &vt) in rest.iter().zip(tail) {
+            let seg = &row[c..c + REFLECT_LANES];
+            for l in 0..REFLECT_LANES {
+                acc[l] = madd(vt, seg[l], acc[l]);
+            }
         }
-        t += 4;
-    }
-    while t < tail.len() {
-        let (v0, r0) = (tail[t], &rest[t]);
-        for l in 0..W {
-            acc[l] += v0 * r0[l];
+        for l in 0..REFLECT_LANES {
+            acc[l] *= tau;
+            head[c + l] -= acc[l];
         }
-        t += 1;
-    }
-    for (h, a) in head.iter_mut().zip(acc.iter_mut()) {
-        *a *= tau;
-        *h -= *a;
-    }
-    for (row, &vt) in rest.iter_mut().zip(tail) {
-        for l in 0..W {
-            row[l] -= vt * acc[l];
+        for (row, &vt) in rest.iter_mut().zip(tail) {
+            let seg = &mut row[c..c + REFLECT_LANES];
+            for l in 0..REFLECT_LANES {
+                seg[l] = madd(-vt, acc[l], seg[l]);
+            }
         }
     }
 }
+
+/// Columns per register-resident chunk of [`reflect_rows`] (eight AVX2
+/// accumulators: independent chains hide the add latency).
+const REFLECT_LANES: usize = 32;
 
 /// Column blocks `(start, end, width)` of the stage-2 back-transformation:
 /// 128 columns each, the remainder in one block of 32 or 64.
