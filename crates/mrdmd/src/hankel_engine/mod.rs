@@ -1036,6 +1036,52 @@ mod tests {
         }
     }
 
+    /// `Ã` by the shift identity equals `Σ⁻¹ Vᵀ XᵀȲ V Σ⁻¹` formed from the
+    /// snapshots, for well and badly conditioned spectra (sinusoids plus
+    /// noise of 10⁻¹ … 10⁻⁵), every retained rank up to 40.
+    #[test]
+    fn atilde_by_shift_matches_the_direct_product() {
+        for (noise, seed) in [(1e-1, 4u64), (1e-3, 5), (1e-5, 6)] {
+            let mut g = rnd(seed);
+            let (rows, cols) = (300usize, 81usize);
+            let x: Vec<f64> = (0..rows + cols)
+                .map(|t| {
+                    let t = t as f64;
+                    (0.05 * t).sin() + 0.5 * (0.31 * t + 1.0).cos() + 0.2 * (1.7 * t).sin()
+                        + noise * g()
+                })
+                .collect();
+            let nx = cols - 1;
+            let xm = Mat::from_fn(rows, nx, |i, j| x[i + j]);
+            let ym = Mat::from_fn(rows, nx, |i, j| x[i + j + 1]);
+            let gram: Mat<f64> = xm.transpose() * &xm;
+            let evd = gram.self_adjoint_eigen(faer::Side::Lower).unwrap();
+            let lam: Vec<f64> = evd.S().column_vector().iter().copied().collect();
+            let mut idx: Vec<usize> = (0..nx).collect();
+            idx.sort_by(|&a, &b| lam[b].total_cmp(&lam[a]));
+            let top = lam[idx[0]];
+            for r in [1usize, 6, 20, 40] {
+                if lam[idx[r - 1]] < 1e-20 * top {
+                    continue;
+                }
+                let v = Mat::from_fn(nx, r, |i, k| evd.U()[(i, idx[k])]);
+                let sigma: Vec<f64> = (0..r).map(|k| lam[idx[k]].sqrt()).collect();
+                let vs = Mat::from_fn(nx, r, |i, k| v[(i, k)] / sigma[k]);
+                let direct: Mat<f64> = vs.transpose() * (xm.transpose() * &ym) * &vs;
+                let g_last: Mat<f64> =
+                    xm.transpose() * Mat::from_fn(rows, 1, |i, _| x[i + nx]);
+                let by_shift = atilde_by_shift(&v, &sigma, &g_last);
+                let err = (&by_shift - &direct).norm_l2() / direct.norm_l2();
+                // both carry rounding of order ε σ₁²/σ_r² relative
+                let bound = 1e-12 * (top / lam[idx[r - 1]]).max(1.0);
+                assert!(
+                    err < bound.max(1e-12),
+                    "noise {noise:e} r {r}: {err:e} vs {bound:e}"
+                );
+            }
+        }
+    }
+
     /// The LU shortcut gives the SVD path's amplitudes when `W` is well
     /// conditioned, and declines when a singular value is near the cut-off.
     #[test]
