@@ -1047,7 +1047,9 @@ mod tests {
             let x: Vec<f64> = (0..rows + cols)
                 .map(|t| {
                     let t = t as f64;
-                    (0.05 * t).sin() + 0.5 * (0.31 * t + 1.0).cos() + 0.2 * (1.7 * t).sin()
+                    (0.05 * t).sin()
+                        + 0.5 * (0.31 * t + 1.0).cos()
+                        + 0.2 * (1.7 * t).sin()
                         + noise * g()
                 })
                 .collect();
@@ -1068,8 +1070,7 @@ mod tests {
                 let sigma: Vec<f64> = (0..r).map(|k| lam[idx[k]].sqrt()).collect();
                 let vs = Mat::from_fn(nx, r, |i, k| v[(i, k)] / sigma[k]);
                 let direct: Mat<f64> = vs.transpose() * (xm.transpose() * &ym) * &vs;
-                let g_last: Mat<f64> =
-                    xm.transpose() * Mat::from_fn(rows, 1, |i, _| x[i + nx]);
+                let g_last: Mat<f64> = xm.transpose() * Mat::from_fn(rows, 1, |i, _| x[i + nx]);
                 let by_shift = atilde_by_shift(&v, &sigma, &g_last);
                 let err = (&by_shift - &direct).norm_l2() / direct.norm_l2();
                 // both carry rounding of order ε σ₁²/σ_r² relative

@@ -547,41 +547,55 @@ fn sweep(
     (reflectors, tails)
 }
 
-/// `rows ← H rows`, `H = I − τ v vᵀ`, `v = [1, tail]`, on `len` rows of
-/// `W` entries: `a = τ vᵀ rows`, `rows −= v a`, in chunks of
-/// [`REFLECT_LANES`] columns whose accumulators stay in registers while the
-/// reflector's rows stream past (twice: the product, then the update).
-/// The AVX2 clone fuses multiplies and adds.
+/// One stage-2 reflector in a batch of [`reflect_batch`]: first row, length,
+/// `τ`, and the tail of `v` (`v = [1, tail]`).
+type BatchedReflector<'a> = (usize, usize, f64, &'a [f64]);
+
+/// `zt ← H_m ⋯ H_1 zt` for a batch of reflectors `H = I − τ v vᵀ` (applied
+/// first to last) on rows of `W` entries stored `S ≥ W` apart, in chunks of
+/// [`REFLECT_LANES`] columns: the whole batch is applied to one chunk before
+/// the next, so the chunk's window of rows (`b + batch` rows, ≈ 24 KB) stays
+/// in L1 across the batch. Per reflector and chunk, `a = τ vᵀ rows` with the
+/// accumulators in registers, then `rows −= v a`. The AVX2 clone fuses
+/// multiplies and adds.
 #[multiversion(targets("x86_64+avx2+fma"))]
-fn reflect_rows<const W: usize>(rows: &mut [f64], tail: &[f64], tau: f64) {
+fn reflect_batch<const W: usize, const S: usize>(zt: &mut [f64], batch: &[BatchedReflector<'_>]) {
     let fused = multiversion::target::target_cfg_f!(target_feature = "fma");
-    let madd = |a: f64, b: f64, c: f64| if fused { a.mul_add(b, c) } else { a * b + c };
-    let (head, rest) = rows.split_at_mut(W);
-    let (rest, _) = rest.as_chunks_mut::<W>();
     for c in (0..W).step_by(REFLECT_LANES) {
-        let mut acc: [f64; REFLECT_LANES] = head[c..c + REFLECT_LANES]
-            .try_into()
-            .expect("W is a multiple of the lane count");
-        for (row, &vt) in rest.iter().zip(tail) {
-            let seg = &row[c..c + REFLECT_LANES];
-            for l in 0..REFLECT_LANES {
-                acc[l] = madd(vt, seg[l], acc[l]);
-            }
-        }
-        for l in 0..REFLECT_LANES {
-            acc[l] *= tau;
-            head[c + l] -= acc[l];
-        }
-        for (row, &vt) in rest.iter_mut().zip(tail) {
-            let seg = &mut row[c..c + REFLECT_LANES];
-            for l in 0..REFLECT_LANES {
-                seg[l] = madd(-vt, acc[l], seg[l]);
-            }
+        for &(row, len, tau, tail) in batch {
+            reflect_chunk::<S>(&mut zt[row * S..(row + len) * S], tail, tau, c, fused);
         }
     }
 }
 
-/// Columns per register-resident chunk of [`reflect_rows`] (eight AVX2
+/// Columns `c .. c + REFLECT_LANES` of [`reflect_batch`] for one reflector.
+#[inline(always)]
+fn reflect_chunk<const S: usize>(rows: &mut [f64], tail: &[f64], tau: f64, c: usize, fused: bool) {
+    let madd = |a: f64, b: f64, c: f64| if fused { a.mul_add(b, c) } else { a * b + c };
+    let (head, rest) = rows.split_at_mut(S);
+    let (rest, _) = rest.as_chunks_mut::<S>();
+    let mut acc: [f64; REFLECT_LANES] = head[c..c + REFLECT_LANES]
+        .try_into()
+        .expect("W is a multiple of the lane count");
+    for (row, &vt) in rest.iter().zip(tail) {
+        let seg = &row[c..c + REFLECT_LANES];
+        for l in 0..REFLECT_LANES {
+            acc[l] = madd(vt, seg[l], acc[l]);
+        }
+    }
+    for l in 0..REFLECT_LANES {
+        acc[l] *= tau;
+        head[c + l] -= acc[l];
+    }
+    for (row, &vt) in rest.iter_mut().zip(tail) {
+        let seg = &mut row[c..c + REFLECT_LANES];
+        for l in 0..REFLECT_LANES {
+            seg[l] = madd(-vt, acc[l], seg[l]);
+        }
+    }
+}
+
+/// Columns per register-resident chunk of [`reflect_batch`] (eight AVX2
 /// accumulators: independent chains hide the add latency).
 const REFLECT_LANES: usize = 32;
 
@@ -606,7 +620,7 @@ fn q2_blocks(r: usize) -> Vec<(usize, usize, usize)> {
 struct Q2Block {
     c0: usize,
     c1: usize,
-    width: usize,
+    stride: usize,
     zt: Vec<f64>,
 }
 
@@ -615,7 +629,7 @@ impl Q2Block {
     fn write(&self, mut z: MatMut<'_, f64>) {
         for c in 0..self.c1 - self.c0 {
             for i in 0..z.nrows() {
-                z[(i, self.c0 + c)] = self.zt[i * self.width + c];
+                z[(i, self.c0 + c)] = self.zt[i * self.stride + c];
             }
         }
     }
@@ -636,12 +650,13 @@ impl TwoStage {
     /// the group order (groups ascending; within a group steps descending,
     /// sweeps ascending within a step) keeps every overlapping pair in its
     /// original order. Applied to `zt`, the order is reversed.
-    fn apply_q2_block<const W: usize>(&self, zt: &mut [f64]) {
+    fn apply_q2_block<const W: usize, const S: usize>(&self, zt: &mut [f64]) {
         let nsweeps = self.sweeps.len();
         let mut g_end = nsweeps;
         while g_end > 0 {
             let g0 = g_end.saturating_sub(APPLY_GROUP);
             let mut cursor: Vec<usize> = vec![0; g_end - g0];
+            let mut batch: Vec<BatchedReflector<'_>> = Vec::with_capacity(APPLY_GROUP);
             loop {
                 // the smallest pending step in the group
                 let mut k_min = usize::MAX;
@@ -656,16 +671,17 @@ impl TwoStage {
                 }
                 // all reflectors of that step (row offsets within the step are
                 // multiples of b, so "row − j − 1" orders steps), latest sweep first
+                batch.clear();
                 for (jj, j) in (g0..g_end).enumerate().rev() {
                     let (refl, tails) = &self.sweeps[j];
                     if let Some(h) = refl.get(cursor[jj]) {
                         if h.row - j - 1 == k_min {
-                            let tail = &tails[h.at..h.at + h.len - 1];
-                            reflect_rows::<W>(&mut zt[h.row * W..(h.row + h.len) * W], tail, h.tau);
+                            batch.push((h.row, h.len, h.tau, &tails[h.at..h.at + h.len - 1]));
                             cursor[jj] += 1;
                         }
                     }
                 }
+                reflect_batch::<W, S>(zt, &batch);
             }
             g_end = g0;
         }
@@ -699,19 +715,22 @@ impl TwoStage {
         let (c0, c1, width) = blk;
         let n = z.nrows();
         // rows of exactly `width` entries (zero padding), so the kernel's
-        // loops have a compile-time trip count
-        let mut zt = vec![0.0f64; n * width];
+        // loops have a compile-time trip count, stored `width + 8` apart: a
+        // power-of-two row stride maps a reflector's rows onto a quarter of
+        // the L1 sets (conflict misses)
+        let stride = width + 8;
+        let mut zt = vec![0.0f64; n * stride];
         for c in 0..c1 - c0 {
             for i in 0..n {
-                zt[i * width + c] = z[(i, c0 + c)];
+                zt[i * stride + c] = z[(i, c0 + c)];
             }
         }
         match width {
-            128 => self.apply_q2_block::<128>(&mut zt),
-            64 => self.apply_q2_block::<64>(&mut zt),
-            _ => self.apply_q2_block::<32>(&mut zt),
+            128 => self.apply_q2_block::<128, 136>(&mut zt),
+            64 => self.apply_q2_block::<64, 72>(&mut zt),
+            _ => self.apply_q2_block::<32, 40>(&mut zt),
         }
-        Q2Block { c0, c1, width, zt }
+        Q2Block { c0, c1, stride, zt }
     }
 
     /// `z ← Q₁ Q₂ z` (`z`: eigenvectors of `T` as columns → those of `A`);
