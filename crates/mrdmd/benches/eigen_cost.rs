@@ -75,9 +75,9 @@ fn main() {
             .and_then(|v| v.parse().ok())
             .unwrap_or(n / 16)
             .min(n);
-        let mut a = g.clone();
+        let a = g.clone();
         let t = Instant::now();
-        let (ours, _) = mrdmd::hankel_engine::symmetric_top_eigen(a.as_mut(), r).unwrap();
+        let (ours, _) = mrdmd::hankel_engine::symmetric_top_eigen(a, r).unwrap();
         let t_ours = t.elapsed().as_secs_f64();
         let dmax = ours
             .iter()

@@ -66,12 +66,14 @@ use crate::{ModeKind, Rank};
 
 use ops::HankelOps;
 
-/// All eigenvalues (non-increasing) of the symmetric matrix in `a` (lower
-/// triangle read, `a` destroyed) and the eigenvectors of its `r` largest:
+/// All eigenvalues (non-increasing) of the symmetric matrix `a` (lower
+/// triangle read, `a` consumed) and the eigenvectors of its `r` largest:
 /// the engine's Gram solver (two-stage tridiagonalisation from 512 rows up,
 /// see `two_stage.rs`), public for benchmarks and checks.
-pub fn symmetric_top_eigen(a: faer::MatMut<'_, f64>, r: usize) -> Result<(Vec<f64>, Mat<f64>)> {
-    symeig::top_eigen(a, |v| r.min(v.len()))
+pub fn symmetric_top_eigen(a: Mat<f64>, r: usize) -> Result<(Vec<f64>, Mat<f64>)> {
+    // a non-square input: its leading square block
+    let n = a.nrows().min(a.ncols());
+    symeig::top_eigen(a, n, |v| r.min(v.len()))
 }
 
 /// How the rank rule and the top singular vectors are computed.
@@ -730,10 +732,10 @@ fn fit_bin(
     let (r, sigma, v) = match fast {
         Some(t) => t,
         None => {
-            let mut g = data.gram(ops);
+            let g = data.gram(ops);
             trace.mark("Gram");
             let mut chosen = 0usize;
-            let (vals, v) = symeig::top_eigen(g.as_mut().submatrix_mut(0, 0, nx, nx), |vals| {
+            let (vals, v) = symeig::top_eigen(g, nx, |vals| {
                 let sigma: Vec<f64> = vals[..n_sigma].iter().map(|&l| l.max(0.0).sqrt()).collect();
                 chosen = retained_rank(&rank_rule, &sigma, rows, nx);
                 chosen

@@ -1,19 +1,21 @@
 //! Symmetric eigenproblems of Gram matrices: every eigenvalue, and the
 //! eigenvectors of the top `r` only.
 //!
-//! `G = Q T Qᵀ` by faer's Householder tridiagonalisation (the `O(n³)` step;
-//! see README-hankel for its cost), all eigenvalues of `T` by the implicit QR
+//! `G = Q T Qᵀ` by the two-stage tridiagonalisation of [`two_stage`] from
+//! [`TWO_STAGE_MIN`] rows up, faer's one-stage Householder reduction below
+//! (the `O(n³)` step; README "Engine" for its cost), all eigenvalues of `T` by the implicit QR
 //! algorithm (`O(n²)`), then for the top `r`: inverse iteration on `T`
 //! (LAPACK `dstein`'s scheme: pivoted LU of `T − λI`, re-orthogonalisation
 //! inside clusters `|λ_i − λ_j| ≤ 10⁻³‖T‖`), or faer's divide and conquer
 //! when `r` is a large fraction of `n`; finally `V = Q Z` for the `r`
 //! columns only (`2n²r` flops).
 
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::evd::tridiag;
 use faer::linalg::householder;
+use faer::linalg::temp_mat_scratch;
 use faer::prelude::{Reborrow, ReborrowMut};
-use faer::{ColRef, Conj, Mat, MatMut};
+use faer::{ColRef, Conj, Mat};
 
 use super::two_stage;
 use crate::error::{Error, Result};
@@ -35,14 +37,19 @@ pub(crate) fn two_stage_band(n: usize) -> usize {
     }
 }
 
-/// Eigenvalues (non-increasing) of the symmetric matrix in `a` (lower
-/// triangle read, `a` destroyed) and the eigenvectors of the `choose(values)`
-/// largest.
+/// Eigenvalues (non-increasing) of the symmetric matrix in the leading
+/// `n × n` block of `owned` (lower triangle read) and the eigenvectors of the
+/// `choose(values)` largest. `owned` is consumed: on the two-stage path it is
+/// freed once reduced to a band, before the bulge chasing and the
+/// tridiagonal eigenvectors (divide and conquer needs two more `n × n`
+/// arrays).
 pub(crate) fn top_eigen(
-    mut a: MatMut<'_, f64>,
+    mut owned: Mat<f64>,
+    n: usize,
     choose: impl FnOnce(&[f64]) -> usize,
 ) -> Result<(Vec<f64>, Mat<f64>)> {
-    let n = a.nrows();
+    assert!(n <= owned.nrows() && n <= owned.ncols());
+    let mut a = owned.as_mut().submatrix_mut(0, 0, n, n);
     if n == 0 {
         return Ok((Vec::new(), Mat::zeros(0, 0)));
     }
@@ -55,7 +62,7 @@ pub(crate) fn top_eigen(
     if n >= TWO_STAGE_MIN {
         let tr = super::trace_on();
         let t0 = std::time::Instant::now();
-        let ts = two_stage::tridiagonalise(a.rb_mut(), two_stage_band(n), par);
+        let ts = two_stage::tridiagonalise(owned, n, two_stage_band(n), par);
         let mut off = ts.off.clone();
         off.push(0.0);
         let t1 = std::time::Instant::now();
@@ -65,7 +72,7 @@ pub(crate) fn top_eigen(
         let t2 = std::time::Instant::now();
         let mut z = top_tridiagonal_vectors(&ts.diag, &off, &vals[..r])?;
         let t3 = std::time::Instant::now();
-        ts.apply_q(a.rb(), z.as_mut(), par);
+        ts.apply_q(z.as_mut(), par);
         if tr {
             eprintln!("mrdmd trace: two-stage eigen n {n} r {r}: reduce {:.2} s, T eigenvalues {:.2} s, T vectors {:.2} s, back-transformation {:.2} s", (t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), (t3 - t2).as_secs_f64(), t3.elapsed().as_secs_f64());
         }
@@ -162,12 +169,7 @@ fn tridiagonal_top_vectors(d: &[f64], e: &[f64], r: usize) -> Result<Mat<f64>> {
     let par = faer::get_global_parallelism();
     let mut s = faer::diag::Diag::<f64>::zeros(n);
     let mut u = Mat::<f64>::zeros(n, n);
-    let mut buf = MemBuffer::new(faer::linalg::evd::self_adjoint_evd_scratch::<f64>(
-        n,
-        faer::linalg::evd::ComputeEigenvectors::Yes,
-        par,
-        Default::default(),
-    ));
+    let mut buf = MemBuffer::new(tridiagonal_evd_scratch(n));
     faer::linalg::evd::tridiagonal_self_adjoint_evd(
         ColRef::from_slice(d).as_diagonal(),
         ColRef::from_slice(e).as_diagonal(),
@@ -178,10 +180,29 @@ fn tridiagonal_top_vectors(d: &[f64], e: &[f64], r: usize) -> Result<Mat<f64>> {
         Default::default(),
     )
     .map_err(|_| Error::NoConvergence("the tridiagonal divide and conquer"))?;
+    drop(buf);
     // ascending order: the largest are the last columns
     let mut idx: Vec<usize> = (0..n).collect();
     idx.sort_by(|&i, &j| s[j].total_cmp(&s[i]));
     Ok(Mat::from_fn(n, r, |i, k| u[(i, idx[k])]))
+}
+
+/// Workspace of faer's `tridiagonal_self_adjoint_evd` with eigenvectors for
+/// a real `n × n` tridiagonal: its two real work columns and its divide and
+/// conquer's (`4n` indices, `6n` reals, two `n × n` arrays), as faer 0.24
+/// sizes them. `self_adjoint_evd_scratch` would also reserve the dense
+/// tridiagonalisation's workspace and an `n × n` copy that this call never
+/// touches: 1.6 GB instead of 1.1 GB at `n = 8200`. (Too small a workspace
+/// makes faer panic, never compute wrongly; the tests run divide and
+/// conquer at several sizes.)
+fn tridiagonal_evd_scratch(n: usize) -> StackReq {
+    StackReq::all_of(&[
+        temp_mat_scratch::<f64>(n, 1).array(2),
+        temp_mat_scratch::<f64>(n, 0),
+        StackReq::new::<usize>(n).array(4),
+        temp_mat_scratch::<f64>(n, 1).array(6),
+        temp_mat_scratch::<f64>(n, n).array(2),
+    ])
 }
 
 /// Inverse iteration on the tridiagonal `(d, e)` (`e.len() == n − 1`) for the
@@ -406,11 +427,11 @@ mod tests {
             (600, 30),
             (700, 200),
             (1100, 135),
+            (1300, 700),
         ] {
             let g = spd(n, 7 + n as u64);
             let full = g.self_adjoint_eigen(Side::Lower).unwrap();
-            let mut a = g.clone();
-            let (vals, v) = top_eigen(a.as_mut(), |_| r).unwrap();
+            let (vals, v) = top_eigen(g.clone(), n, |_| r).unwrap();
             let s = full.S().column_vector();
             let scale = s[n - 1];
             for k in 0..n {

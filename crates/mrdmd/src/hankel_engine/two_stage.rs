@@ -44,19 +44,14 @@ use multiversion::multiversion;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// One stage-1 panel: the reflectors of the QR of `A[row0.., col..col+b]`,
-/// whose essential parts stay below the band in the reduced matrix.
+/// One stage-1 panel: the reflectors of the QR of `A[row0.., col..col+b]`.
 struct Panel {
-    col: usize,
     row0: usize,
     /// `S = T⁻¹` (`nr × nr`, upper triangular), `Q = I − V S Vᵀ`.
     s: Mat<f64>,
-}
-
-impl Panel {
-    fn nr(&self) -> usize {
-        self.s.nrows()
-    }
+    /// The explicit `V` (`(n − row0) × nr`, unit lower trapezoidal): kept so
+    /// that the input matrix can be freed after the reduction.
+    v: Mat<f64>,
 }
 
 /// One stage-2 reflector `H = I − τ v vᵀ` on rows `row..row+len`,
@@ -69,7 +64,7 @@ struct Reflector {
 }
 
 /// The result of [`tridiagonalise`]: `T` (diagonal and sub-diagonal) and the
-/// factored `Q₁ Q₂` (stage-1 essentials stay in the caller's matrix).
+/// factored `Q₁ Q₂`.
 pub(crate) struct TwoStage {
     /// Diagonal of `T`.
     pub diag: Vec<f64>,
@@ -80,12 +75,13 @@ pub(crate) struct TwoStage {
     sweeps: Vec<(Vec<Reflector>, Vec<f64>)>,
 }
 
-/// Reduces the symmetric matrix in `a` (lower triangle read; `a` is
-/// overwritten with the stage-1 reflectors and must be passed again to
-/// [`TwoStage::apply_q`]) to tridiagonal form with bandwidth `b ≥ 1`.
-pub(crate) fn tridiagonalise(mut a: MatMut<'_, f64>, b: usize, par: Par) -> TwoStage {
-    let n = a.nrows();
-    assert!(a.ncols() == n && b >= 1);
+/// Reduces the symmetric matrix in the leading `n × n` block of `owned`
+/// (lower triangle read) to tridiagonal form with bandwidth `b ≥ 1`. The
+/// matrix is consumed and freed once stage 1 has produced the band: the
+/// result holds everything [`TwoStage::apply_q`] needs.
+pub(crate) fn tridiagonalise(mut owned: Mat<f64>, n: usize, b: usize, par: Par) -> TwoStage {
+    assert!(n <= owned.nrows() && n <= owned.ncols() && b >= 1);
+    let mut a = owned.as_mut().submatrix_mut(0, 0, n, n);
     let t0 = std::time::Instant::now();
     let panels = stage1(a.rb_mut(), b, par);
     if super::trace_on() {
@@ -103,6 +99,7 @@ pub(crate) fn tridiagonalise(mut a: MatMut<'_, f64>, b: usize, par: Par) -> TwoS
             ab[c * (ld - 1) + i] = a[(i, c)];
         }
     }
+    drop(owned);
     let t0 = std::time::Instant::now();
     // concurrent sweeps on OS threads from the top level only: inside a rayon
     // worker the caller already keeps the cores busy
@@ -238,7 +235,11 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
         let mm: Mat<f64> = s.transpose() * &vtx;
         let mut w = x;
         matmul(w.as_mut(), Accum::Add, v.as_ref(), mm.as_ref(), -0.5, par);
-        panels.push(Panel { col: k, row0, s });
+        panels.push(Panel {
+            row0,
+            s,
+            v: v.clone(),
+        });
         k += b;
         match pending.take() {
             // two panels' updates at once: a rank-4b update (fatter GEMMs)
@@ -688,13 +689,12 @@ impl TwoStage {
     }
 
     /// `z ← Q₁ z` (the stage-1 panels in reverse order, GEMMs).
-    fn apply_q1(&self, a: MatRef<'_, f64>, mut z: MatMut<'_, f64>, par: Par) {
+    fn apply_q1(&self, mut z: MatMut<'_, f64>, par: Par) {
         let n = z.nrows();
         // reverse panel order: z[row0..] ← (I − V S Vᵀ) z[row0..]
         for panel in self.panels.iter().rev() {
             let m = n - panel.row0;
-            let nr = panel.nr();
-            let v = explicit_v(a.submatrix(panel.row0, panel.col, m, nr), nr);
+            let v = &panel.v;
             let mut zs = z.rb_mut().subrows_mut(panel.row0, m);
             let vtz: Mat<f64> = v.transpose() * zs.rb();
             let svtz: Mat<f64> = &panel.s * &vtz;
@@ -733,9 +733,8 @@ impl TwoStage {
         Q2Block { c0, c1, stride, zt }
     }
 
-    /// `z ← Q₁ Q₂ z` (`z`: eigenvectors of `T` as columns → those of `A`);
-    /// `a` is the matrix [`tridiagonalise`] overwrote.
-    pub(crate) fn apply_q(&self, a: MatRef<'_, f64>, mut z: MatMut<'_, f64>, par: Par) {
+    /// `z ← Q₁ Q₂ z` (`z`: eigenvectors of `T` as columns → those of `A`).
+    pub(crate) fn apply_q(&self, mut z: MatMut<'_, f64>, par: Par) {
         let n = z.nrows();
         let r = z.ncols();
         if r == 0 || n == 0 {
@@ -759,7 +758,7 @@ impl TwoStage {
                 t0.elapsed().as_secs_f64()
             );
         }
-        self.apply_q1(a, z, par);
+        self.apply_q1(z, par);
     }
 }
 
@@ -783,10 +782,9 @@ mod tests {
     /// The explicit `Q₁Q₂` (apply to the identity) and `T`.
     fn explicit(a: &Mat<f64>, b: usize) -> (Mat<f64>, Mat<f64>) {
         let n = a.nrows();
-        let mut w = a.clone();
-        let ts = tridiagonalise(w.as_mut(), b, Par::Seq);
+        let ts = tridiagonalise(a.clone(), n, b, Par::Seq);
         let mut q = Mat::<f64>::identity(n, n);
-        ts.apply_q(w.as_ref(), q.as_mut(), Par::Seq);
+        ts.apply_q(q.as_mut(), Par::Seq);
         (q, dense_t(&ts))
     }
 
@@ -850,8 +848,7 @@ mod tests {
         for &(n, b) in &[(150, 16), (301, 32), (257, 64)] {
             let a = sym(n, 3 + n as u64);
             let want = a.self_adjoint_eigenvalues(Side::Lower).unwrap();
-            let mut w = a.clone();
-            let ts = tridiagonalise(w.as_mut(), b, Par::rayon(2));
+            let ts = tridiagonalise(a.clone(), n, b, Par::rayon(2));
             let t = dense_t(&ts);
             let got = t.self_adjoint_eigenvalues(Side::Lower).unwrap();
             let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
