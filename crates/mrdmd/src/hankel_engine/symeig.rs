@@ -144,22 +144,159 @@ fn uses_inverse_iteration(n: usize, r: usize) -> bool {
 }
 
 /// All eigenvalues of the symmetric tridiagonal matrix (diagonal `d`,
-/// sub-diagonal `e`, `e.len() == d.len()`, last entry unused), by faer's QR.
+/// sub-diagonal `e`, `e.len() == d.len()`, last entry unused), by
+/// [`pwk_eigenvalues`].
 fn tridiagonal_eigenvalues(d: &[f64], e: &[f64]) -> Result<Vec<f64>> {
+    pwk_eigenvalues(d, &e[..d.len().saturating_sub(1)])
+        .ok_or(Error::NoConvergence("the tridiagonal eigenvalue iteration"))
+}
+
+/// All eigenvalues (unsorted) of the symmetric tridiagonal matrix with
+/// diagonal `d` and sub-diagonal `e` (`e.len() == d.len() − 1`) by the
+/// Pal–Walker–Kahan root-free QL iteration (the algorithm of LAPACK
+/// `dsterf`; Parlett, *The Symmetric Eigenvalue Problem*, §8.15): it works on
+/// the squares `e_i²`, so a step needs no square root and one division per
+/// row, several times cheaper than the Givens-rotation QR it replaces.
+///
+/// The matrix is scaled to `max |T_ij| = 1` first (no overflow of `e²`); an
+/// off-diagonal is dropped when `|e_m| ≤ ε (|d_m| + |d_{m+1}|)`; each
+/// unreduced block is iterated bottom-up or, reversed, top-down so that the
+/// iteration starts at its smaller end; Wilkinson shifts from the leading
+/// 2 × 2; 2 × 2 blocks are solved directly. Eigenvalues carry an absolute
+/// error of a small multiple of `ε‖T‖` (backward stable). `None` after
+/// `30 n` iterations without convergence or on a non-finite entry.
+pub(crate) fn pwk_eigenvalues(d: &[f64], e: &[f64]) -> Option<Vec<f64>> {
     let n = d.len();
-    let mut s = faer::diag::Diag::<f64>::zeros(n);
-    let mut buf = MemBuffer::new(faer::linalg::temp_mat_scratch::<f64>(n, 1).array(4));
-    faer::linalg::evd::tridiagonal_self_adjoint_evd(
-        ColRef::from_slice(d).as_diagonal(),
-        ColRef::from_slice(e).as_diagonal(),
-        s.as_mut(),
-        None,
-        faer::Par::Seq,
-        MemStack::new(&mut buf),
-        Default::default(),
-    )
-    .map_err(|_| Error::NoConvergence("the tridiagonal eigenvalue iteration"))?;
-    Ok(s.column_vector().iter().copied().collect())
+    assert!(e.len() + 1 == n || n == 0);
+    if !d.iter().chain(e).all(|v| v.is_finite()) {
+        return None;
+    }
+    let anorm = d.iter().chain(e).fold(0.0f64, |m, v| m.max(v.abs()));
+    if anorm == 0.0 {
+        return Some(vec![0.0; n]);
+    }
+    let mut d: Vec<f64> = d.iter().map(|v| v / anorm).collect();
+    let mut e2: Vec<f64> = e.iter().map(|v| (v / anorm).powi(2)).collect();
+    let eps = f64::EPSILON;
+    let negligible = |e2: f64, a: f64, b: f64| {
+        let t = eps * (a.abs() + b.abs());
+        e2 <= t * t
+    };
+    let mut budget = 30 * n;
+    let mut start = 0;
+    while start < n {
+        // the unreduced block [start, end]
+        let mut end = start;
+        while end + 1 < n && !negligible(e2[end], d[end], d[end + 1]) {
+            end += 1;
+        }
+        if end + 1 < n {
+            e2[end] = 0.0;
+        }
+        let (db, eb) = (&mut d[start..=end], &mut e2[start..end]);
+        // start the iteration at the block's smaller end: reverse the block
+        // (a permutation similarity) when its last diagonal is the smaller
+        let reversed = db[db.len() - 1].abs() < db[0].abs();
+        if reversed {
+            db.reverse();
+            eb.reverse();
+        }
+        pwk_ql(db, eb, &mut budget)?;
+        start = end + 1;
+    }
+    Some(d.into_iter().map(|v| v * anorm).collect())
+}
+
+/// The QL sweeps of [`pwk_eigenvalues`] on one block (`e2` the squared
+/// sub-diagonal): deflates from the top, leaves the eigenvalues in `d`.
+fn pwk_ql(d: &mut [f64], e2: &mut [f64], budget: &mut usize) -> Option<()> {
+    let k = d.len();
+    let eps = f64::EPSILON;
+    let mut l = 0;
+    while l < k {
+        // the first negligible off-diagonal at or below l
+        let mut m = l;
+        while m + 1 < k {
+            let t = eps * (d[m].abs() + d[m + 1].abs());
+            if e2[m] <= t * t {
+                e2[m] = 0.0;
+                break;
+            }
+            m += 1;
+        }
+        if m == l {
+            // d[l] has converged
+            l += 1;
+            continue;
+        }
+        if m == l + 1 {
+            let (r1, r2) = sym2x2_eigenvalues(d[l], e2[l].sqrt(), d[l + 1]);
+            d[l] = r1;
+            d[l + 1] = r2;
+            e2[l] = 0.0;
+            l += 2;
+            continue;
+        }
+        if *budget == 0 {
+            return None;
+        }
+        *budget -= 1;
+        // Wilkinson shift from the leading 2 × 2 of the block [l, m]
+        let p0 = d[l];
+        let rte = e2[l].sqrt();
+        let g = (d[l + 1] - p0) / (2.0 * rte);
+        let r = g.hypot(1.0);
+        let sigma = p0 - rte / (g + r.copysign(g));
+        // one root-free QL sweep from row m up to row l
+        let mut c = 1.0f64;
+        let mut s = 0.0f64;
+        let mut gamma = d[m] - sigma;
+        let mut p = gamma * gamma;
+        for i in (l..m).rev() {
+            let bb = e2[i];
+            let r = p + bb;
+            if i + 1 != m {
+                e2[i + 1] = s * r;
+            }
+            let old_c = c;
+            c = p / r;
+            s = bb / r;
+            let old_gamma = gamma;
+            let alpha = d[i];
+            gamma = c * (alpha - sigma) - s * old_gamma;
+            d[i + 1] = old_gamma + (alpha - gamma);
+            p = if c != 0.0 {
+                gamma * gamma / c
+            } else {
+                old_c * bb
+            };
+        }
+        e2[l] = s * p;
+        d[l] = sigma + gamma;
+        if !d[l].is_finite() {
+            return None;
+        }
+    }
+    Some(())
+}
+
+/// Eigenvalues of `[[a, b], [b, c]]`, larger in absolute value first,
+/// without cancellation in the smaller (LAPACK `dlae2`'s formulas).
+fn sym2x2_eigenvalues(a: f64, b: f64, c: f64) -> (f64, f64) {
+    let sm = a + c;
+    let rt = (a - c).hypot(2.0 * b);
+    let (acmx, acmn) = if a.abs() > c.abs() { (a, c) } else { (c, a) };
+    if sm == 0.0 {
+        return (0.5 * rt, -0.5 * rt);
+    }
+    let rt1 = if sm > 0.0 {
+        0.5 * (sm + rt)
+    } else {
+        0.5 * (sm - rt)
+    };
+    // det = ac − b², divided by the larger root
+    let rt2 = (acmx / rt1) * acmn - (b / rt1) * b;
+    (rt1, rt2)
 }
 
 /// Eigenvectors of the `r` largest eigenvalues of the tridiagonal matrix by
@@ -414,6 +551,106 @@ mod tests {
                 }
         });
         b.transpose() * &b
+    }
+
+    /// faer's Givens QR (the solver `pwk_eigenvalues` replaced), ascending.
+    fn faer_tridiagonal_eigenvalues(d: &[f64], e: &[f64]) -> Vec<f64> {
+        let n = d.len();
+        let mut e = e.to_vec();
+        e.push(0.0);
+        let mut s = faer::diag::Diag::<f64>::zeros(n);
+        let mut buf = MemBuffer::new(temp_mat_scratch::<f64>(n, 1).array(4));
+        faer::linalg::evd::tridiagonal_self_adjoint_evd(
+            ColRef::from_slice(d).as_diagonal(),
+            ColRef::from_slice(&e).as_diagonal(),
+            s.as_mut(),
+            None,
+            faer::Par::Seq,
+            MemStack::new(&mut buf),
+            Default::default(),
+        )
+        .unwrap();
+        let mut v: Vec<f64> = s.column_vector().iter().copied().collect();
+        v.sort_by(f64::total_cmp);
+        v
+    }
+
+    /// The root-free QL gives every eigenvalue to `O(nε‖T‖)` on random,
+    /// graded, split, clustered (Wilkinson), constant, 1 × 1, 2 × 2 and
+    /// extreme-magnitude tridiagonals; the trace is preserved.
+    #[test]
+    fn pwk_eigenvalues_match_faer() {
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut rnd = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut cases: Vec<(&str, Vec<f64>, Vec<f64>)> = Vec::new();
+        for n in [1usize, 2, 3, 7, 64, 301, 1000] {
+            let d: Vec<f64> = (0..n).map(|_| rnd()).collect();
+            let e: Vec<f64> = (1..n).map(|_| rnd()).collect();
+            cases.push(("random", d, e));
+        }
+        // graded: a Gram's spectrum spans many decades
+        let n = 400;
+        cases.push((
+            "graded",
+            (0..n)
+                .map(|i| 10f64.powf(-12.0 * i as f64 / n as f64))
+                .collect(),
+            (1..n)
+                .map(|i| 0.3 * 10f64.powf(-12.0 * i as f64 / n as f64))
+                .collect(),
+        ));
+        cases.push((
+            "graded upwards",
+            (0..n)
+                .map(|i| 10f64.powf(-12.0 * (n - i) as f64 / n as f64))
+                .collect(),
+            (1..n)
+                .map(|i| 0.3 * 10f64.powf(-12.0 * (n - i) as f64 / n as f64))
+                .collect(),
+        ));
+        // zero off-diagonals split the matrix; a zero diagonal in a block
+        let mut e: Vec<f64> = (1..200).map(|_| rnd()).collect();
+        for i in (0..199).step_by(17) {
+            e[i] = 0.0;
+        }
+        let mut d: Vec<f64> = (0..200).map(|_| rnd()).collect();
+        d[5] = 0.0;
+        cases.push(("split", d, e));
+        // Wilkinson W+_101: pairs of eigenvalues agreeing to many digits
+        let m = 50;
+        cases.push((
+            "wilkinson",
+            (0..=2 * m).map(|i| (i as f64 - m as f64).abs()).collect(),
+            vec![1.0; 2 * m],
+        ));
+        cases.push(("constant", vec![2.5; 120], vec![1.0; 119]));
+        cases.push(("zero", vec![0.0; 10], vec![0.0; 9]));
+        for scale in [1e-200, 1e200] {
+            let d: Vec<f64> = (0..90).map(|_| scale * rnd()).collect();
+            let e: Vec<f64> = (1..90).map(|_| scale * rnd()).collect();
+            cases.push(("extreme", d, e));
+        }
+        for (what, d, e) in cases {
+            let n = d.len();
+            let mut got = pwk_eigenvalues(&d, &e).expect("converges");
+            got.sort_by(f64::total_cmp);
+            let want = faer_tridiagonal_eigenvalues(&d, &e);
+            let norm = d.iter().chain(&e).fold(0.0f64, |m, v| m.max(v.abs()));
+            let tol = 20.0 * f64::EPSILON * n as f64 * norm;
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() <= tol, "{what} n {n}: {g:e} vs {w:e}");
+            }
+            let trace: f64 = d.iter().sum();
+            let sum: f64 = got.iter().sum();
+            assert!((trace - sum).abs() <= tol * n as f64, "{what}: trace");
+        }
+        assert!(pwk_eigenvalues(&[1.0, f64::NAN], &[0.5]).is_none());
+        assert_eq!(pwk_eigenvalues(&[], &[]), Some(vec![]));
     }
 
     #[test]
