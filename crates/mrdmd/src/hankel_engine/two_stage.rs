@@ -371,7 +371,7 @@ impl Band {
 const SWEEP_LAG: usize = 3;
 
 /// Bands at least this long chase sweeps on several threads.
-const STAGE2_PARALLEL_MIN: usize = 1500;
+const STAGE2_PARALLEL_MIN: usize = 700;
 
 /// Stage 2: band (width `b`, skewed storage of [`tridiagonalise`]) to
 /// tridiagonal by bulge chasing. Returns the reflectors in the order of the
