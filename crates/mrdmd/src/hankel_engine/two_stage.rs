@@ -197,29 +197,7 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
         let v = explicit_v(a.rb().submatrix(row0, k, m, b), nr);
         let mut a22 = a.rb_mut().submatrix_mut(row0, row0, m, m);
         // Y = A₂₂ V from the lower triangle: tril(A₂₂) V + stril(A₂₂)ᵀ V
-        let mut y = Mat::<f64>::zeros(m, nr);
-        triangular::matmul(
-            y.as_mut(),
-            BlockStructure::Rectangular,
-            Accum::Replace,
-            a22.rb(),
-            BlockStructure::TriangularLower,
-            v.as_ref(),
-            BlockStructure::Rectangular,
-            1.0,
-            par,
-        );
-        triangular::matmul(
-            y.as_mut(),
-            BlockStructure::Rectangular,
-            Accum::Add,
-            a22.rb().transpose(),
-            BlockStructure::StrictTriangularUpper,
-            v.as_ref(),
-            BlockStructure::Rectangular,
-            1.0,
-            par,
-        );
+        let mut y = sym_lower_times(a22.rb(), v.as_ref(), par);
         // the previous panel's update, not yet applied to A₂₂:
         // Y −= Vₚ (Wₚᵀ V) + Wₚ (Vₚᵀ V) on these rows
         if let Some((vp, wp)) = &pending {
@@ -290,30 +268,139 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
     panels
 }
 
-/// `A ← A − V Wᵀ − W Vᵀ` on the lower triangle of `A`.
-fn sym_rank2k_lower(mut a: MatMut<'_, f64>, v: MatRef<'_, f64>, w: MatRef<'_, f64>, par: Par) {
-    triangular::matmul(
-        a.rb_mut(),
-        BlockStructure::TriangularLower,
-        Accum::Add,
-        v,
-        BlockStructure::Rectangular,
-        w.transpose(),
-        BlockStructure::Rectangular,
-        -1.0,
-        par,
-    );
-    triangular::matmul(
-        a.rb_mut(),
-        BlockStructure::TriangularLower,
-        Accum::Add,
-        w,
-        BlockStructure::Rectangular,
-        v.transpose(),
-        BlockStructure::Rectangular,
-        -1.0,
-        par,
-    );
+/// `A V` for the symmetric `A` whose lower triangle is stored, reading each
+/// stored entry once: for each 128-column block of the lower triangle, its
+/// diagonal block by two small triangular products and the rows below in
+/// 256-row tiles, each tile `C` used twice while it sits in L2
+/// (`Y_R += C V_J`, `Y_J += Cᵀ V_R`). Block columns run in parallel (rayon,
+/// interleaved groups, two per thread) into private accumulators that are
+/// summed at the end. Two triangular
+/// products over the whole triangle (faer) stream it twice and ran at
+/// ≈ 23 GFLOP/s at `n = 2050` on the project machine.
+fn sym_lower_times(a: MatRef<'_, f64>, v: MatRef<'_, f64>, par: Par) -> Mat<f64> {
+    const NB: usize = 128;
+    const RB: usize = 256;
+    let (m, k) = (a.nrows(), v.ncols());
+    let nblocks = m.div_ceil(NB);
+    let block = |mut y: Mat<f64>, jb: usize| -> Mat<f64> {
+        let (j0, j1) = (jb * NB, ((jb + 1) * NB).min(m));
+        let w = j1 - j0;
+        let d = a.submatrix(j0, j0, w, w);
+        let vj = v.subrows(j0, w);
+        triangular::matmul(
+            y.as_mut().subrows_mut(j0, w),
+            BlockStructure::Rectangular,
+            Accum::Add,
+            d,
+            BlockStructure::TriangularLower,
+            vj,
+            BlockStructure::Rectangular,
+            1.0,
+            Par::Seq,
+        );
+        triangular::matmul(
+            y.as_mut().subrows_mut(j0, w),
+            BlockStructure::Rectangular,
+            Accum::Add,
+            d.transpose(),
+            BlockStructure::StrictTriangularUpper,
+            vj,
+            BlockStructure::Rectangular,
+            1.0,
+            Par::Seq,
+        );
+        let mut r0 = j1;
+        while r0 < m {
+            let h = RB.min(m - r0);
+            let c = a.submatrix(r0, j0, h, w);
+            matmul(
+                y.as_mut().subrows_mut(r0, h),
+                Accum::Add,
+                c,
+                vj,
+                1.0,
+                Par::Seq,
+            );
+            matmul(
+                y.as_mut().subrows_mut(j0, w),
+                Accum::Add,
+                c.transpose(),
+                v.subrows(r0, h),
+                1.0,
+                Par::Seq,
+            );
+            r0 += h;
+        }
+        y
+    };
+    if par.degree() <= 1 || nblocks < 2 {
+        return (0..nblocks).fold(Mat::zeros(m, k), block);
+    }
+    // two interleaved groups of block columns per thread (the triangle's
+    // columns shrink, interleaving balances them): one accumulator each
+    let groups = (2 * par.degree()).min(nblocks);
+    (0..groups)
+        .into_par_iter()
+        .map(|g| (g..nblocks).step_by(groups).fold(Mat::zeros(m, k), block))
+        .reduce(|| Mat::<f64>::zeros(m, k), |x, y| x + y)
+}
+
+/// `A ← A − V Wᵀ − W Vᵀ` on the lower triangle of `A`, as one product
+/// `[V W] [W V]ᵀ` per 128-column block (a triangular one on the diagonal
+/// block, a plain GEMM below it), each stored entry read and written once;
+/// blocks in parallel (rayon; they are disjoint column ranges).
+fn sym_rank2k_lower(a: MatMut<'_, f64>, v: MatRef<'_, f64>, w: MatRef<'_, f64>, par: Par) {
+    const NB: usize = 128;
+    let (m, k) = (a.nrows(), v.ncols());
+    let cat = |p: MatRef<'_, f64>, q: MatRef<'_, f64>| {
+        Mat::from_fn(
+            m,
+            2 * k,
+            |i, j| if j < k { p[(i, j)] } else { q[(i, j - k)] },
+        )
+    };
+    let (vw, wv) = (cat(v, w), cat(w, v));
+    let mut blocks: Vec<(usize, MatMut<'_, f64>)> = Vec::with_capacity(m.div_ceil(NB));
+    let mut rest = a;
+    let mut j0 = 0;
+    while j0 < m {
+        let (left, right) = rest.split_at_col_mut(NB.min(m - j0));
+        let width = left.ncols();
+        blocks.push((j0, left));
+        rest = right;
+        j0 += width;
+    }
+    let update = |(j0, mut col): (usize, MatMut<'_, f64>)| {
+        let width = col.ncols();
+        let wv_j = wv.subrows(j0, width).transpose();
+        triangular::matmul(
+            col.rb_mut().subrows_mut(j0, width),
+            BlockStructure::TriangularLower,
+            Accum::Add,
+            vw.subrows(j0, width),
+            BlockStructure::Rectangular,
+            wv_j,
+            BlockStructure::Rectangular,
+            -1.0,
+            Par::Seq,
+        );
+        let below = m - j0 - width;
+        if below > 0 {
+            matmul(
+                col.rb_mut().subrows_mut(j0 + width, below),
+                Accum::Add,
+                vw.subrows(j0 + width, below),
+                wv_j,
+                -1.0,
+                Par::Seq,
+            );
+        }
+    };
+    if par.degree() <= 1 {
+        blocks.into_iter().for_each(update);
+    } else {
+        blocks.into_par_iter().for_each(update);
+    }
 }
 
 /// `x ↦ β e₀` by `H = I − τ v vᵀ`, `v₀ = 1` (LAPACK `dlarfg`): returns `τ`
@@ -840,6 +927,42 @@ mod tests {
             let tol = 1e-13 * (n as f64).max(1.0) * 10.0;
             assert!(orth < tol, "n {n} b {b}: QᵀQ − I = {orth:e}");
             assert!(recon < tol, "n {n} b {b}: QTQᵀ − A = {recon:e}");
+        }
+    }
+
+    /// The blocked symmetric product reads the lower triangle only and
+    /// equals the dense product, at sizes around its block edges.
+    #[test]
+    fn symmetric_product_from_the_lower_triangle() {
+        for &(m, k) in &[
+            (1usize, 3usize),
+            (127, 5),
+            (128, 32),
+            (129, 7),
+            (300, 64),
+            (700, 33),
+        ] {
+            let a = sym(m, 11 + m as u64);
+            let v = sym(m.max(k), 5 + k as u64)
+                .subcols(0, k)
+                .subrows(0, m)
+                .to_owned();
+            // garbage above the diagonal must not be read
+            let mut stored = a.clone();
+            for j in 0..m {
+                for i in 0..j {
+                    stored[(i, j)] = f64::NAN;
+                }
+            }
+            let want = &a * &v;
+            for par in [Par::Seq, Par::rayon(2)] {
+                let got = sym_lower_times(stored.as_ref(), v.as_ref(), par);
+                let err = (&got - &want).norm_max();
+                assert!(
+                    err <= 1e-12 * want.norm_max().max(1.0),
+                    "m {m} k {k}: {err:e}"
+                );
+            }
         }
     }
 
