@@ -766,9 +766,10 @@ fn fit_bin(
         return Ok(empty(0));
     }
 
-    // 2. Ã = Σ⁻¹ Vᵀ XᵀȲ V Σ⁻¹. Exact modes need `ȲᵀȲ V` too: the Gram
-    //    again (the first copy holds the Householder vectors). The fast
-    //    mode's products are FFTs (no Gram matrix).
+    // 2. Ã = Σ⁻¹ Vᵀ XᵀȲ V Σ⁻¹ (projected modes: `atilde_by_shift`, one FFT
+    //    column). Exact modes need `ȲᵀȲ V` too: the Gram again (the
+    //    eigensolver consumed the first). The fast mode's products are FFTs
+    //    (no Gram matrix).
     let exact_modes = options.dmd.modes == ModeKind::Exact;
     let g = (!use_operator && exact_modes).then(|| data.gram(ops));
     let apply = |a: usize, b: usize, m: &Mat<f64>| -> Mat<f64> {
