@@ -393,6 +393,11 @@ impl BinData {
     }
 }
 
+/// The unit vector `e_i` of length `n` as an `n × 1` matrix.
+fn unit_column(n: usize, i: usize) -> Mat<f64> {
+    Mat::from_fn(n, 1, |k, _| if k == i { 1.0 } else { 0.0 })
+}
+
 /// `Ã = Σ⁻¹ Vᵀ XᵀȲ V Σ⁻¹` from the eigenvectors alone, with no product by a
 /// Gram matrix (`2nr²` flops instead of `2n²r + 2nr²`).
 ///
@@ -452,22 +457,23 @@ fn well_conditioned_solve(psi: &Mat<c64>, q: &[f64], rows: usize) -> Result<Opti
 
 /// Minimum-norm least squares of the bin's modes against `x₀`.
 ///
-/// `sb = BᵀB` (`r × r`), `bx = Bᵀx₀`, modes `Φ = B W`; numpy's cut-off with
-/// `rows` the length of a mode.
-fn amplitudes(sb: &Mat<f64>, bx: &[f64], w: &Mat<c64>, rows: usize) -> Result<Vec<c64>> {
+/// `sb = BᵀB` (`r × r`; `None` when it is the identity, as for projected
+/// modes), `bx = Bᵀx₀`, modes `Φ = B W`; numpy's cut-off with `rows` the
+/// length of a mode.
+fn amplitudes(sb: Option<&Mat<f64>>, bx: &[f64], w: &Mat<c64>, rows: usize) -> Result<Vec<c64>> {
     let r = w.ncols();
-    // BᵀB = I (projected modes): P = I, μ = 1 without an eigen-decomposition
-    let identity = (0..r).all(|j| (0..r).all(|i| sb[(i, j)] == if i == j { 1.0 } else { 0.0 }));
-    let (mu, p): (Vec<f64>, Mat<f64>) = if identity {
-        (vec![1.0; r], Mat::identity(r, r))
-    } else {
-        let evd = sb
-            .self_adjoint_eigen(Side::Lower)
-            .map_err(|_| Error::NoConvergence("the amplitude Gram eigen-decomposition"))?;
-        (
-            evd.S().column_vector().iter().copied().collect(),
-            evd.U().to_owned(),
-        )
+    // BᵀB = I: P = I, μ = 1 without an eigen-decomposition
+    let (mu, p): (Vec<f64>, Mat<f64>) = match sb {
+        None => (vec![1.0; r], Mat::identity(r, r)),
+        Some(sb) => {
+            let evd = sb
+                .self_adjoint_eigen(Side::Lower)
+                .map_err(|_| Error::NoConvergence("the amplitude Gram eigen-decomposition"))?;
+            (
+                evd.S().column_vector().iter().copied().collect(),
+                evd.U().to_owned(),
+            )
+        }
     };
     let mu_max = mu.iter().copied().fold(0.0, f64::max);
     let keep: Vec<usize> = (0..mu.len())
@@ -478,7 +484,7 @@ fn amplitudes(sb: &Mat<f64>, bx: &[f64], w: &Mat<c64>, rows: usize) -> Result<Ve
         return Ok(vec![c64::new(0.0, 0.0); r]);
     }
     // Ψ = diag(√μ) Pᵀ W, qx = diag(μ^-½) Pᵀ bx (Ψ = W, qx = bx when P = I)
-    let (psi, qx) = if identity {
+    let (psi, qx) = if sb.is_none() {
         (w.clone(), bx.to_vec())
     } else {
         let pk = Mat::<c64>::from_fn(kk, r, |a, t| {
@@ -784,41 +790,29 @@ fn fit_bin(
         let gxy_vs = apply(0, 1, &vs);
         vs.transpose() * &gxy_vs
     } else {
-        let e_last = Mat::from_fn(nx, 1, |i, _| if i + 1 == nx { 1.0 } else { 0.0 });
-        atilde_by_shift(&v, &sigma, &apply(0, 1, &e_last))
+        atilde_by_shift(&v, &sigma, &apply(0, 1, &unit_column(nx, nx - 1)))
     };
     trace.mark("XᵀȲ V Σ⁻¹, Ã");
     let (eigenvalues, w) = eigen_unit(atilde.as_ref())?;
     trace.mark("eigen-decomposition of Ã");
 
-    // 3. amplitudes
-    let (c0, sb, bx) = match options.dmd.modes {
-        ModeKind::Projected => {
-            // B = X V Σ⁻¹ = U has orthonormal columns (V holds eigenvectors of
-            // XᵀX): BᵀB = I, so only Bᵀx₀ = Σ⁻¹ Vᵀ (XᵀX)[:, 0] is formed
-            let sb = Mat::<f64>::identity(r, r);
-            let e0 = Mat::from_fn(nx, 1, |i, _| if i == 0 { 1.0 } else { 0.0 });
-            let g0 = apply(0, 0, &e0);
-            let bx: Vec<f64> = (0..r)
-                .map(|k| (0..nx).map(|i| vs[(i, k)] * g0[(i, 0)]).sum())
-                .collect();
-            (0usize, sb, bx)
-        }
+    // 3. amplitudes. Projected: B = X V Σ⁻¹ = U has orthonormal columns (V
+    //    holds eigenvectors of XᵀX), BᵀB = I. Exact: B = Ȳ V Σ⁻¹. Either way
+    //    Bᵀx₀ = Σ⁻¹ Vᵀ (column 0 of XᵀX or of ȲᵀX).
+    let (c0, sb) = match options.dmd.modes {
+        ModeKind::Projected => (0usize, None),
         ModeKind::Exact => {
             let gyy_vs = apply(1, 1, &vs);
-            let sb: Mat<f64> = vs.transpose() * &gyy_vs;
-            // Bᵀ x₀ = Σ⁻¹ Vᵀ Ȳᵀ x₀, Ȳᵀx₀ = G[1..L, 0]
-            let e0 = Mat::from_fn(nx, 1, |i, _| if i == 0 { 1.0 } else { 0.0 });
-            let yx0 = apply(1, 0, &e0);
-            let bx: Vec<f64> = (0..r)
-                .map(|k| (0..nx).map(|i| vs[(i, k)] * yx0[(i, 0)]).sum())
-                .collect();
-            (1usize, sb, bx)
+            (1usize, Some(vs.transpose() * &gyy_vs))
         }
     };
+    let gx0 = apply(c0, 0, &unit_column(nx, 0));
+    let bx: Vec<f64> = (0..r)
+        .map(|k| (0..nx).map(|i| vs[(i, k)] * gx0[(i, 0)]).sum())
+        .collect();
     drop(g);
     trace.mark("products for the amplitudes");
-    let amps = amplitudes(&sb, &bx, &w, rows)?;
+    let amps = amplitudes(sb.as_ref(), &bx, &w, rows)?;
     trace.mark("amplitudes");
 
     // 4. slow modes
@@ -1094,8 +1088,7 @@ mod tests {
             let mut g = rnd(seed);
             let w = Mat::<c64>::from_fn(r, r, |_, _| c64::new(g(), g()));
             let bx: Vec<f64> = (0..r).map(|_| g()).collect();
-            let sb = Mat::<f64>::identity(r, r);
-            let fast = amplitudes(&sb, &bx, &w, 1000).unwrap();
+            let fast = amplitudes(None, &bx, &w, 1000).unwrap();
             assert!(well_conditioned_solve(&w, &bx, 1000).unwrap().is_some());
             // the minimum-norm least-squares solution by the SVD
             let svd = w.thin_svd().unwrap();
@@ -1138,7 +1131,7 @@ mod tests {
         let w: Mat<c64> = &u * &v;
         let q: Vec<f64> = (0..r).map(|_| g()).collect();
         assert!(well_conditioned_solve(&w, &q, 1000).unwrap().is_none());
-        let a = amplitudes(&Mat::<f64>::identity(r, r), &q, &w, 1000).unwrap();
+        let a = amplitudes(None, &q, &w, 1000).unwrap();
         assert!(a.iter().all(|z| z.re.is_finite() && z.im.is_finite()));
     }
 }

@@ -177,11 +177,6 @@ pub(crate) fn pwk_eigenvalues(d: &[f64], e: &[f64]) -> Option<Vec<f64>> {
     }
     let mut d: Vec<f64> = d.iter().map(|v| v / anorm).collect();
     let mut e2: Vec<f64> = e.iter().map(|v| (v / anorm).powi(2)).collect();
-    let eps = f64::EPSILON;
-    let negligible = |e2: f64, a: f64, b: f64| {
-        let t = eps * (a.abs() + b.abs());
-        e2 <= t * t
-    };
     let mut budget = 30 * n;
     let mut start = 0;
     while start < n {
@@ -207,18 +202,23 @@ pub(crate) fn pwk_eigenvalues(d: &[f64], e: &[f64]) -> Option<Vec<f64>> {
     Some(d.into_iter().map(|v| v * anorm).collect())
 }
 
+/// The deflation test of [`pwk_eigenvalues`] on a squared off-diagonal
+/// `e2` between diagonals `a` and `b`: `|e| ≤ ε (|a| + |b|)`.
+fn negligible(e2: f64, a: f64, b: f64) -> bool {
+    let t = f64::EPSILON * (a.abs() + b.abs());
+    e2 <= t * t
+}
+
 /// The QL sweeps of [`pwk_eigenvalues`] on one block (`e2` the squared
 /// sub-diagonal): deflates from the top, leaves the eigenvalues in `d`.
 fn pwk_ql(d: &mut [f64], e2: &mut [f64], budget: &mut usize) -> Option<()> {
     let k = d.len();
-    let eps = f64::EPSILON;
     let mut l = 0;
     while l < k {
         // the first negligible off-diagonal at or below l
         let mut m = l;
         while m + 1 < k {
-            let t = eps * (d[m].abs() + d[m + 1].abs());
-            if e2[m] <= t * t {
+            if negligible(e2[m], d[m], d[m + 1]) {
                 e2[m] = 0.0;
                 break;
             }

@@ -268,6 +268,10 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
     panels
 }
 
+/// Columns per block of the lower triangle in [`sym_lower_times`] and
+/// [`sym_rank2k_lower`] (64/128/256 measured within 1 % at `n = 2050`).
+const BLOCK_COLS: usize = 128;
+
 /// `A V` for the symmetric `A` whose lower triangle is stored, reading each
 /// stored entry once: for each 128-column block of the lower triangle, its
 /// diagonal block by two small triangular products and the rows below in
@@ -278,7 +282,7 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
 /// products over the whole triangle (faer) stream it twice and ran at
 /// ≈ 23 GFLOP/s at `n = 2050` on the project machine.
 fn sym_lower_times(a: MatRef<'_, f64>, v: MatRef<'_, f64>, par: Par) -> Mat<f64> {
-    const NB: usize = 128;
+    const NB: usize = BLOCK_COLS;
     const RB: usize = 256;
     let (m, k) = (a.nrows(), v.ncols());
     let nblocks = m.div_ceil(NB);
@@ -350,7 +354,7 @@ fn sym_lower_times(a: MatRef<'_, f64>, v: MatRef<'_, f64>, par: Par) -> Mat<f64>
 /// block, a plain GEMM below it), each stored entry read and written once;
 /// blocks in parallel (rayon; they are disjoint column ranges).
 fn sym_rank2k_lower(a: MatMut<'_, f64>, v: MatRef<'_, f64>, w: MatRef<'_, f64>, par: Par) {
-    const NB: usize = 128;
+    const NB: usize = BLOCK_COLS;
     let (m, k) = (a.nrows(), v.ncols());
     let cat = |p: MatRef<'_, f64>, q: MatRef<'_, f64>| {
         Mat::from_fn(
