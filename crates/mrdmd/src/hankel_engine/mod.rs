@@ -51,6 +51,7 @@
 //! paper scale), never `8 (d+1) N`.
 
 pub(crate) mod krylov;
+pub(crate) mod last_merge;
 pub(crate) mod ops;
 pub(crate) mod symeig;
 pub(crate) mod two_stage;

@@ -17,7 +17,7 @@ use faer::linalg::temp_mat_scratch;
 use faer::prelude::{Reborrow, ReborrowMut};
 use faer::{ColRef, Conj, Mat};
 
-use super::two_stage;
+use super::{last_merge, two_stage};
 use crate::error::{Error, Result};
 
 /// Matrices at least this large are tridiagonalised in two stages
@@ -133,9 +133,42 @@ fn top_tridiagonal_vectors(d: &[f64], e: &[f64], lambdas: &[f64]) -> Result<Mat<
     }
     if uses_inverse_iteration(n, r) {
         Ok(inverse_iteration(d, &e[..n - 1], lambdas, |_, _| {}))
+    } else if n >= LAST_MERGE_MIN {
+        last_merge::top_vectors(d, &e[..n - 1], r, full_tridiagonal_evd)
     } else {
         tridiagonal_top_vectors(d, e, r)
     }
+}
+
+/// From this order up, many tridiagonal eigenvectors come from
+/// [`last_merge`] (faer's divide and conquer on the two halves, the last
+/// merge for the wanted vectors only); below, from faer's divide and conquer.
+const LAST_MERGE_MIN: usize = 256;
+
+/// Every eigenpair of the tridiagonal `(d, e)` (`e.len() + 1 == d.len()`) by
+/// faer's divide and conquer: eigenvalues (ascending) and unit eigenvectors.
+fn full_tridiagonal_evd(d: &[f64], e: &[f64]) -> Result<(Vec<f64>, Mat<f64>)> {
+    let n = d.len();
+    if n == 1 {
+        return Ok((vec![d[0]], Mat::from_fn(1, 1, |_, _| 1.0)));
+    }
+    let mut off = e.to_vec();
+    off.push(0.0);
+    let par = faer::get_global_parallelism();
+    let mut s = faer::diag::Diag::<f64>::zeros(n);
+    let mut u = Mat::<f64>::zeros(n, n);
+    let mut buf = MemBuffer::new(tridiagonal_evd_scratch(n));
+    faer::linalg::evd::tridiagonal_self_adjoint_evd(
+        ColRef::from_slice(d).as_diagonal(),
+        ColRef::from_slice(&off).as_diagonal(),
+        s.as_mut(),
+        Some(u.as_mut()),
+        par,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .map_err(|_| Error::NoConvergence("the tridiagonal divide and conquer"))?;
+    Ok((s.column_vector().iter().copied().collect(), u))
 }
 
 /// Inverse iteration for few vectors, divide and conquer for many.
@@ -303,22 +336,7 @@ fn sym2x2_eigenvalues(a: f64, b: f64, c: f64) -> (f64, f64) {
 /// faer's divide and conquer (all vectors, then the top `r` kept).
 fn tridiagonal_top_vectors(d: &[f64], e: &[f64], r: usize) -> Result<Mat<f64>> {
     let n = d.len();
-    let par = faer::get_global_parallelism();
-    let mut s = faer::diag::Diag::<f64>::zeros(n);
-    let mut u = Mat::<f64>::zeros(n, n);
-    let mut buf = MemBuffer::new(tridiagonal_evd_scratch(n));
-    faer::linalg::evd::tridiagonal_self_adjoint_evd(
-        ColRef::from_slice(d).as_diagonal(),
-        ColRef::from_slice(e).as_diagonal(),
-        s.as_mut(),
-        Some(u.as_mut()),
-        par,
-        MemStack::new(&mut buf),
-        Default::default(),
-    )
-    .map_err(|_| Error::NoConvergence("the tridiagonal divide and conquer"))?;
-    drop(buf);
-    // ascending order: the largest are the last columns
+    let (s, u) = full_tridiagonal_evd(d, &e[..n - 1])?;
     let mut idx: Vec<usize> = (0..n).collect();
     idx.sort_by(|&i, &j| s[j].total_cmp(&s[i]));
     Ok(Mat::from_fn(n, r, |i, k| u[(i, idx[k])]))
