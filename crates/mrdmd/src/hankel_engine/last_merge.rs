@@ -154,7 +154,9 @@ fn merge(d: &[f64], e: &[f64], r: usize, full: FullEvd) -> Result<(Mat<f64>, usi
     let mut d2 = d[m..].to_vec();
     d1[m - 1] -= beta.abs();
     d2[0] -= beta.abs();
+    let t0 = std::time::Instant::now();
     let (h1, h2) = rayon::join(|| full(&d1, &e[..m - 1]), || full(&d2, &e[m..]));
+    let t1 = std::time::Instant::now();
     let ((s1, q1), (s2, q2)) = (h1?, h2?);
     let rho = 2.0 * beta.abs();
     let mut pole: Vec<f64> = s1.iter().chain(&s2).copied().collect();
@@ -255,19 +257,41 @@ fn merge(d: &[f64], e: &[f64], r: usize, full: FullEvd) -> Result<(Mat<f64>, usi
     cand.sort_by(|a, b| b.0.total_cmp(&a.0));
     cand.truncate(r);
 
-    // coefficients of the output vectors in the basis, then X = basis · U
-    let nd = basis.dense.len();
-    let mut u1 = Mat::<f64>::zeros(m, r);
-    let mut u2 = Mat::<f64>::zeros(n - m, r);
-    let mut ud = Mat::<f64>::zeros(nd, r);
-    let put =
-        |u1: &mut Mat<f64>, u2: &mut Mat<f64>, ud: &mut Mat<f64>, c: usize, t: usize, x: f64| {
-            match basis.kind[c] {
-                Column::Top => u1[(c, t)] = x,
-                Column::Bottom => u2[(c - m, t)] = x,
-                Column::Dense(y) => ud[(y, t)] = x,
+    // coefficients of the output vectors in the basis columns they use
+    // (live and chosen deflated), then X = basis · U
+    let mut used = vec![false; n];
+    for &c in &live {
+        used[c] = true;
+    }
+    for (_, p) in &cand {
+        if let Pick::Pole(c) = p {
+            used[*c] = true;
+        }
+    }
+    let mut slot = vec![usize::MAX; n];
+    let (mut top, mut bottom) = (Vec::new(), Vec::new());
+    for c in (0..n).filter(|&c| used[c]) {
+        match basis.kind[c] {
+            Column::Top => {
+                slot[c] = top.len();
+                top.push(c);
             }
-        };
+            Column::Bottom => {
+                slot[c] = bottom.len();
+                bottom.push(c - m);
+            }
+            Column::Dense(y) => slot[c] = y,
+        }
+    }
+    let nd = basis.dense.len();
+    let mut u1 = Mat::<f64>::zeros(top.len(), r);
+    let mut u2 = Mat::<f64>::zeros(bottom.len(), r);
+    let mut ud = Mat::<f64>::zeros(nd, r);
+    let mut put = |c: usize, t: usize, x: f64| match basis.kind[c] {
+        Column::Top => u1[(slot[c], t)] = x,
+        Column::Bottom => u2[(slot[c], t)] = x,
+        Column::Dense(_) => ud[(slot[c], t)] = x,
+    };
     let coefs: Vec<Option<Vec<f64>>> = cand
         .par_iter()
         .map(|(_, p)| match p {
@@ -284,34 +308,40 @@ fn merge(d: &[f64], e: &[f64], r: usize, full: FullEvd) -> Result<(Mat<f64>, usi
         match (p, coef) {
             (Pick::Root(_), Some(u)) => {
                 for (i, &c) in live.iter().enumerate() {
-                    put(&mut u1, &mut u2, &mut ud, c, t, u[i]);
+                    put(c, t, u[i]);
                 }
             }
-            (Pick::Pole(c), _) => put(&mut u1, &mut u2, &mut ud, *c, t, 1.0),
+            (Pick::Pole(c), _) => put(*c, t, 1.0),
             _ => unreachable!("a root always has coefficients"),
         }
     }
     drop(coefs);
+    let t2 = std::time::Instant::now();
     let par = faer::get_global_parallelism();
     let mut x = Mat::<f64>::zeros(n, r);
+    let Basis { q1, q2, dense, .. } = basis;
+    let q1 = Mat::<f64>::from_fn(m, top.len(), |i, a| q1[(i, top[a])]);
     matmul(
         x.as_mut().subrows_mut(0, m),
         Accum::Replace,
-        basis.q1.as_ref(),
+        q1.as_ref(),
         u1.as_ref(),
         1.0,
         par,
     );
+    drop(q1);
+    let q2 = Mat::<f64>::from_fn(n - m, bottom.len(), |i, a| q2[(i, bottom[a])]);
     matmul(
         x.as_mut().subrows_mut(m, n - m),
         Accum::Replace,
-        basis.q2.as_ref(),
+        q2.as_ref(),
         u2.as_ref(),
         1.0,
         par,
     );
+    drop(q2);
     if nd > 0 {
-        let dm = Mat::<f64>::from_fn(n, nd, |i, y| basis.dense[y][i]);
+        let dm = Mat::<f64>::from_fn(n, nd, |i, y| dense[y][i]);
         matmul(
             x.as_mut(),
             Accum::Add,
@@ -319,6 +349,16 @@ fn merge(d: &[f64], e: &[f64], r: usize, full: FullEvd) -> Result<(Mat<f64>, usi
             ud.as_ref(),
             1.0,
             Par::Seq,
+        );
+    }
+    if super::trace_on() {
+        eprintln!(
+            "mrdmd trace: last merge n {n} r {r}: halves {:.2} s, deflation and secular {:.2} s, diag(Q1, Q2) U {:.2} s ({} live, {} deflated, {nd} dense)",
+            (t1 - t0).as_secs_f64(),
+            (t2 - t1).as_secs_f64(),
+            t2.elapsed().as_secs_f64(),
+            k,
+            deflated.len()
         );
     }
     Ok((x, deflated.len(), nd))

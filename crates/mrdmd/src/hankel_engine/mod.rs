@@ -56,6 +56,7 @@ pub(crate) mod ops;
 pub(crate) mod symeig;
 pub(crate) mod two_stage;
 
+use faer::linalg::matmul::triangular::BlockStructure;
 use faer::{c64, Mat, Side};
 use rayon::prelude::*;
 
@@ -425,35 +426,94 @@ fn atilde_by_shift(v: &Mat<f64>, sigma: &[f64], g_last: &Mat<f64>) -> Mat<f64> {
 /// `Ψ⁻¹ q` by LU when `Ψ` (square) is provably far from numpy's
 /// least-squares cut-off, `None` otherwise (then the SVD decides).
 ///
-/// The eigenvalues of `ΨᴴΨ` are `σ²` to an absolute error of about
-/// `ε‖Ψ‖²`, so `λ_min > 10⁻¹² λ_max` proves `σ_min/σ_max > 10⁻⁶` (up to a
-/// relative `10⁻⁴`); when that also exceeds `10⁴` times numpy's relative
-/// cut-off `ε·max(rows, r)`, no singular value is truncated and the
-/// minimum-norm least-squares solution is the unique solution of `Ψ c = q`.
-/// Both are backward stable: they agree to `O(κ ε)` ≤ 10⁻⁹ relative. (At
-/// paper scale with 2244 modes this replaces a 39 s complex SVD.)
+/// The claim proved is `λ_min(ΨᴴΨ) > t λ_max(ΨᴴΨ)` with
+/// `t = max(10⁻¹², (10⁴ ε max(rows, r))²)`: then `σ_min/σ_max > 10⁻⁶` and
+/// exceeds `10⁴` times numpy's relative cut-off `ε·max(rows, r)`, no
+/// singular value is truncated, and the minimum-norm least-squares solution
+/// is the unique solution of `Ψ c = q`. Both are backward stable: they agree
+/// to `O(κ ε)` ≤ 10⁻⁹ relative. (At paper scale with 2244 modes this replaces
+/// a 39 s complex SVD.) First by a Cholesky factorisation
+/// ([`cholesky_certifies`], 0.5 s at `r = 2244`), when that is inconclusive
+/// by the eigenvalues of `ΨᴴΨ` (absolute error about `ε‖Ψ‖²`; 4.3 s).
 fn well_conditioned_solve(psi: &Mat<c64>, q: &[f64], rows: usize) -> Result<Option<Vec<c64>>> {
     let r = psi.ncols();
-    let gram: Mat<c64> = psi.adjoint() * psi;
-    let lam = gram
-        .self_adjoint_eigenvalues(Side::Lower)
-        .map_err(|_| Error::NoConvergence("the amplitude conditioning check"))?;
-    let (lo, hi) = (lam[0], lam[r - 1]);
-    let ratio = if hi > 0.0 && lo > 0.0 {
-        (lo / hi).sqrt()
-    } else {
-        0.0
-    };
+    // ΨᴴΨ, lower triangle only
+    let mut gram = Mat::<c64>::zeros(r, r);
+    faer::linalg::matmul::triangular::matmul(
+        gram.as_mut(),
+        BlockStructure::TriangularLower,
+        faer::Accum::Replace,
+        psi.adjoint(),
+        BlockStructure::Rectangular,
+        psi.as_ref(),
+        BlockStructure::Rectangular,
+        c64::new(1.0, 0.0),
+        faer::get_global_parallelism(),
+    );
     let cutoff = f64::EPSILON * rows.max(r) as f64;
-    if !(lo > 1e-12 * hi && ratio > 1e4 * cutoff) {
-        return Ok(None);
+    let t = 1e-12f64.max((1e4 * cutoff).powi(2));
+    if !cholesky_certifies(&gram, t) {
+        if trace_on() {
+            eprintln!("mrdmd trace: r {r}: the Cholesky certificate is inconclusive, eigenvalues of ΨᴴΨ decide");
+        }
+        let lam = gram
+            .self_adjoint_eigenvalues(Side::Lower)
+            .map_err(|_| Error::NoConvergence("the amplitude conditioning check"))?;
+        let (lo, hi) = (lam[0], lam[r - 1]);
+        if !(hi > 0.0 && lo > t * hi) {
+            return Ok(None);
+        }
     }
+    drop(gram);
     let rhs = Mat::<c64>::from_fn(r, 1, |i, _| c64::new(q[i], 0.0));
     let c = faer::linalg::solvers::Solve::solve(&psi.partial_piv_lu(), &rhs);
     let c: Vec<c64> = (0..r).map(|i| c[(i, 0)]).collect();
     Ok(c.iter()
         .all(|z| z.re.is_finite() && z.im.is_finite())
         .then_some(c))
+}
+
+/// Whether a Cholesky factorisation proves `λ_min(G) > t λ_max(G)` for the
+/// Hermitian positive semi-definite `G` (lower triangle read).
+///
+/// With `h = min(‖G‖_∞, ‖G‖_F) ≥ λ_max` and `s = t h + 4(r+1) ε tr(G)`, a
+/// completed factorisation `G − sI + E = R̂ᴴR̂` has
+/// `‖E‖₂ ≤ γ_{r+1} ‖|R̂|ᴴ|R̂|‖₂ ≤ γ_{r+1} ‖R̂‖_F² ≈ γ_{r+1} tr(G)` (Higham,
+/// *Accuracy and Stability*, Thm 10.3; the factor 4 covers complex
+/// arithmetic), so `λ_min(G) ≥ s − ‖E‖₂ > t h ≥ t λ_max`. A failed
+/// factorisation proves nothing (the caller checks otherwise).
+fn cholesky_certifies(g: &Mat<c64>, t: f64) -> bool {
+    let r = g.nrows();
+    let mut rows = vec![0.0f64; r];
+    let (mut frob2, mut trace) = (0.0f64, 0.0f64);
+    for j in 0..r {
+        trace += g[(j, j)].re;
+        for i in j..r {
+            let a = g[(i, j)].norm();
+            rows[i] += a;
+            if i != j {
+                rows[j] += a;
+                frob2 += 2.0 * a * a;
+            } else {
+                frob2 += a * a;
+            }
+        }
+    }
+    let h = rows.iter().copied().fold(0.0, f64::max).min(frob2.sqrt());
+    if !(h > 0.0 && h.is_finite()) {
+        return false;
+    }
+    let s = t * h + 4.0 * (r as f64 + 1.0) * f64::EPSILON * trace;
+    let shifted = Mat::<c64>::from_fn(r, r, |i, j| {
+        if i < j {
+            c64::new(0.0, 0.0)
+        } else if i == j {
+            g[(i, i)] - c64::new(s, 0.0)
+        } else {
+            g[(i, j)]
+        }
+    });
+    shifted.llt(Side::Lower).is_ok()
 }
 
 /// Minimum-norm least squares of the bin's modes against `x₀`.
@@ -1083,6 +1143,46 @@ mod tests {
 
     /// The LU shortcut gives the SVD path's amplitudes when `W` is well
     /// conditioned, and declines when a singular value is near the cut-off.
+    #[test]
+    fn cholesky_certificate_is_sound_and_decides_clear_cases() {
+        // Ψ = U diag(σ) Vᴴ with σ log-spaced from 1 to σ_min: κ(ΨᴴΨ) = σ_min⁻²
+        let r = 60;
+        let mut g = rnd(21);
+        let unitary = |g: &mut dyn FnMut() -> f64| {
+            let a = Mat::<c64>::from_fn(r, r, |_, _| c64::new(g(), g()));
+            a.qr().compute_Q()
+        };
+        let (u, v) = (unitary(&mut g), unitary(&mut g));
+        let t = 1e-12;
+        for smin in [1e-2f64, 1e-4, 1e-5, 3e-6, 1.2e-6, 9e-7, 1e-7, 1e-9] {
+            let sig = Mat::<c64>::from_fn(r, r, |i, j| {
+                let x = if i == j {
+                    smin.powf(i as f64 / (r - 1) as f64)
+                } else {
+                    0.0
+                };
+                c64::new(x, 0.0)
+            });
+            let psi: Mat<c64> = &u * &sig * v.adjoint();
+            let gram: Mat<c64> = psi.adjoint() * &psi;
+            let ratio = smin * smin;
+            let ok = cholesky_certifies(&gram, t);
+            // sound: never claims a ratio at or below t
+            if ratio <= t {
+                assert!(!ok, "σ_min {smin:e}: certified a ratio {ratio:e} ≤ {t:e}");
+            }
+            // decides clear cases: ratio ≥ 100 t
+            if ratio >= 100.0 * t {
+                assert!(ok, "σ_min {smin:e}: ratio {ratio:e} not certified");
+            }
+        }
+        // zero and non-finite Grams are never certified
+        assert!(!cholesky_certifies(&Mat::<c64>::zeros(4, 4), t));
+        let mut bad = Mat::<c64>::identity(4, 4);
+        bad[(2, 1)] = c64::new(f64::NAN, 0.0);
+        assert!(!cholesky_certifies(&bad, t));
+    }
+
     #[test]
     fn amplitudes_by_lu_match_the_svd_path() {
         for (r, seed) in [(5usize, 1u64), (40, 2), (120, 3)] {
