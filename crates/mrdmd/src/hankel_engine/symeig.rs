@@ -6,9 +6,10 @@
 //! (the `O(n³)` step; README "Engine" for its cost), all eigenvalues of `T` by the implicit QR
 //! algorithm (`O(n²)`), then for the top `r`: inverse iteration on `T`
 //! (LAPACK `dstein`'s scheme: pivoted LU of `T − λI`, re-orthogonalisation
-//! inside clusters `|λ_i − λ_j| ≤ 10⁻³‖T‖`), or faer's divide and conquer
-//! when `r` is a large fraction of `n`; finally `V = Q Z` for the `r`
-//! columns only (`2n²r` flops).
+//! inside clusters `|λ_i − λ_j| ≤ 10⁻³‖T‖`), or, when `r` is a large
+//! fraction of `n`, divide and conquer whose last merge forms only the `r`
+//! wanted vectors ([`last_merge`]); finally `V = Q Z` for the `r` columns
+//! only (`2n²r` flops).
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::evd::tridiag;
@@ -41,8 +42,7 @@ pub(crate) fn two_stage_band(n: usize) -> usize {
 /// `n × n` block of `owned` (lower triangle read) and the eigenvectors of the
 /// `choose(values)` largest. `owned` is consumed: on the two-stage path it is
 /// freed once reduced to a band, before the bulge chasing and the
-/// tridiagonal eigenvectors (divide and conquer needs two more `n × n`
-/// arrays).
+/// tridiagonal eigenvectors.
 pub(crate) fn top_eigen(
     mut owned: Mat<f64>,
     n: usize,
@@ -124,7 +124,8 @@ pub(crate) fn top_eigen(
 
 /// Eigenvectors of the tridiagonal `(d, e)` (`e.len() == n`, last entry
 /// unused) for its `lambdas.len()` largest eigenvalues `lambdas`: inverse
-/// iteration for a few, divide and conquer for many.
+/// iteration for a few, [`last_merge`] for many (faer's full divide and
+/// conquer below [`LAST_MERGE_MIN`] rows).
 fn top_tridiagonal_vectors(d: &[f64], e: &[f64], lambdas: &[f64]) -> Result<Mat<f64>> {
     let n = d.len();
     let r = lambdas.len();
@@ -171,7 +172,9 @@ fn full_tridiagonal_evd(d: &[f64], e: &[f64]) -> Result<(Vec<f64>, Mat<f64>)> {
     Ok((s.column_vector().iter().copied().collect(), u))
 }
 
-/// Inverse iteration for few vectors, divide and conquer for many.
+/// Inverse iteration for few vectors, divide and conquer for many. (At
+/// `n = 8200` inverse iteration took 3.9 s for 536 vectors, the last merge
+/// 9.8 s for 2244 of which 5.5 s are its halves whatever `r`.)
 fn uses_inverse_iteration(n: usize, r: usize) -> bool {
     r <= 32.max(n / 8)
 }
