@@ -414,13 +414,11 @@ pub(crate) fn inverse_iteration(
                 - 0.5;
         }
         // three solves, each followed by one modified Gram–Schmidt pass
-        // against the cluster's earlier vectors, then a final pass (LAPACK
-        // `dstein` stops after two extra iterations once converged)
-        for it in 0..INVERSE_ITERATIONS + 1 {
+        // against the cluster's earlier vectors (LAPACK `dstein`: iterate
+        // to its norm criterion, then two extra iterations)
+        for _ in 0..INVERSE_ITERATIONS {
             normalise(&mut x);
-            if it < INVERSE_ITERATIONS {
-                lu.solve(&mut x);
-            }
+            lu.solve(&mut x);
             for j in cluster_start..k {
                 let col = z
                     .col(j)
@@ -712,6 +710,53 @@ mod tests {
                     let want = if i == j { 1.0 } else { 0.0 };
                     assert!((vtv[(i, j)] - want).abs() < 1e-10, "orthogonality {i} {j}");
                 }
+            }
+        }
+    }
+}
+#[cfg(test)]
+mod hankel_gram_tests {
+    use faer::Mat;
+
+    /// The Gram of a noisy multi-tone Hankel matrix (a graded spectrum whose
+    /// lower eigenvalues all fall in one inverse-iteration cluster): the top
+    /// vectors by inverse iteration (r ≤ n/8) and by the last merge (r > n/8)
+    /// stay orthonormal and accurate.
+    #[test]
+    fn graded_gram_vectors_are_orthonormal() {
+        let (n, d) = (1500usize, 6000usize);
+        let mut s = 12345u64;
+        let mut g = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let y: Vec<f64> = (0..n + d)
+            .map(|i| {
+                let t = i as f64;
+                (t * 0.0075).sin()
+                    + 0.3 * (t * 0.0226).sin()
+                    + 0.05 * (t * 0.13).cos() * (t * 0.0011).sin()
+                    + 0.02 * g()
+            })
+            .collect();
+        let x = Mat::<f64>::from_fn(d, n, |r, c| y[r + c]);
+        let gram: Mat<f64> = x.transpose() * &x;
+        for r in [20usize, 187, 400] {
+            let (vals, v) = super::top_eigen(gram.clone(), n, |_| r).unwrap();
+            let vtv = v.transpose() * &v;
+            let gv = &gram * &v;
+            for k in 0..r {
+                for j in 0..r {
+                    let want = if j == k { 1.0 } else { 0.0 };
+                    assert!((vtv[(j, k)] - want).abs() < 1e-12, "r {r}: ({j}, {k})");
+                }
+                let res = (0..n)
+                    .map(|i| (gv[(i, k)] - vals[k] * v[(i, k)]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(res < 1e-13 * vals[0], "r {r}: residual {k} {res:e}");
             }
         }
     }
