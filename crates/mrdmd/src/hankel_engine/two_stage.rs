@@ -176,19 +176,23 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
         let row0 = k + b;
         let m = n - row0;
         let nr = b.min(m);
+        // the panel QR and the `m × b` products: on one thread below
+        // SMALL_PANEL_ROWS rows (medium benchmark: 2050-row stage 1 0.56 →
+        // 0.53 s, run 1.36 → 1.30 s; at 8200 rows two threads gain 0.3 s)
+        let small = if m < SMALL_PANEL_ROWS { Par::Seq } else { par };
         let mut hh = Mat::<f64>::zeros(nr, nr);
         {
             let mut buf = MemBuffer::new(qr_in_place_scratch::<f64>(
                 m,
                 b,
                 nr,
-                par,
+                small,
                 Default::default(),
             ));
             qr_in_place(
                 a.rb_mut().submatrix_mut(row0, k, m, b),
                 hh.as_mut(),
-                par,
+                small,
                 MemStack::new(&mut buf),
                 Default::default(),
             );
@@ -203,16 +207,16 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
         if let Some((vp, wp)) = &pending {
             let off = vp.nrows() - m;
             let (vp, wp) = (vp.subrows(off, m), wp.subrows(off, m));
-            let wtv: Mat<f64> = wp.transpose() * &v;
-            let vtv: Mat<f64> = vp.transpose() * &v;
-            matmul(y.as_mut(), Accum::Add, vp, wtv.as_ref(), -1.0, par);
-            matmul(y.as_mut(), Accum::Add, wp, vtv.as_ref(), -1.0, par);
+            let wtv = product(wp.transpose(), v.as_ref(), small);
+            let vtv = product(vp.transpose(), v.as_ref(), small);
+            matmul(y.as_mut(), Accum::Add, vp, wtv.as_ref(), -1.0, small);
+            matmul(y.as_mut(), Accum::Add, wp, vtv.as_ref(), -1.0, small);
         }
-        let x: Mat<f64> = &y * &s;
-        let vtx: Mat<f64> = v.transpose() * &x;
-        let mm: Mat<f64> = s.transpose() * &vtx;
+        let x = product(y.as_ref(), s.as_ref(), small);
+        let vtx = product(v.transpose(), x.as_ref(), small);
+        let mm = product(s.transpose(), vtx.as_ref(), small);
         let mut w = x;
-        matmul(w.as_mut(), Accum::Add, v.as_ref(), mm.as_ref(), -0.5, par);
+        matmul(w.as_mut(), Accum::Add, v.as_ref(), mm.as_ref(), -0.5, small);
         panels.push(Panel {
             row0,
             s,
@@ -266,6 +270,17 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
     // a deferred update is always taken by the next panel
     debug_assert!(pending.is_none());
     panels
+}
+
+/// Trailing-matrix rows below which a stage-1 panel's QR and small products
+/// run on one thread (thread synchronisation costs more than it gains).
+const SMALL_PANEL_ROWS: usize = 4096;
+
+/// `A B` with the given parallelism.
+fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>, par: Par) -> Mat<f64> {
+    let mut c = Mat::<f64>::zeros(a.nrows(), b.ncols());
+    matmul(c.as_mut(), Accum::Replace, a, b, 1.0, par);
+    c
 }
 
 /// Columns per block of the lower triangle in [`sym_lower_times`] and
