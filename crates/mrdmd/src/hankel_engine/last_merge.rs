@@ -630,6 +630,40 @@ mod tests {
     }
 
     #[test]
+    fn random_structures_at_many_sizes() {
+        // 24 seeded tridiagonals: sizes 2–600, diagonals random / graded /
+        // clustered on a few values / constant, couplings random / tiny /
+        // a mix with exact zeros, signs both ways; r from 1 to n
+        let mut g = rnd(77);
+        for case in 0..24usize {
+            let n = [2usize, 3, 5, 17, 64, 257, 400, 600][case % 8];
+            let d: Vec<f64> = (0..n)
+                .map(|i| match case % 4 {
+                    0 => g(),
+                    1 => 10f64.powf(-10.0 * i as f64 / n as f64) * (1.0 + 0.1 * g()),
+                    2 => [1.0, 1.0 + 1e-12, -3.0][i % 3],
+                    _ => 5.0,
+                })
+                .collect();
+            let e: Vec<f64> = (0..n - 1)
+                .map(|i| match (case / 4) % 3 {
+                    0 => g(),
+                    1 => 1e-9 * g(),
+                    _ => {
+                        if i % 5 == 0 {
+                            0.0
+                        } else {
+                            g() * 1e3
+                        }
+                    }
+                })
+                .collect();
+            let r = 1 + (case * 37) % n;
+            check(&format!("case {case} (n {n}, r {r})"), &d, &e, r);
+        }
+    }
+
+    #[test]
     fn secular_roots_interlace_the_poles() {
         let mut g = rnd(5);
         let k = 50;
