@@ -409,18 +409,19 @@ fn solve_secular(
     let dlt = |i: usize| d[i] - d[o];
     let mut tau = 0.5 * (lo + hi);
     for _ in 0..200 {
-        let (mut psi, mut dpsi, mut phi, mut dphi) = (0.0, 0.0, 0.0, 0.0);
-        for i in 0..k {
-            let inv = 1.0 / (dlt(i) - tau);
-            let t = w2[i] * inv;
-            if i <= j {
-                psi += t;
-                dpsi += t * inv;
-            } else {
-                phi += t;
-                dphi += t * inv;
+        // ψ over the poles ≤ j, φ over those above, with their slopes
+        let side = |range: std::ops::Range<usize>| {
+            let (mut sum, mut slope) = (0.0, 0.0);
+            for (&di, &wi) in d[range.clone()].iter().zip(&w2[range]) {
+                let inv = 1.0 / ((di - d[o]) - tau);
+                let t = wi * inv;
+                sum += t;
+                slope += t * inv;
             }
-        }
+            (sum, slope)
+        };
+        let (psi, dpsi) = side(0..j + 1);
+        let (phi, dphi) = side(j + 1..k);
         let f = inv_rho + psi + phi;
         let err = inv_rho + phi - psi;
         if f == 0.0 || f.abs() <= 8.0 * f64::EPSILON * err {
