@@ -552,14 +552,19 @@ mod tests {
     use super::*;
     use faer::Side;
 
-    fn spd(n: usize, seed: u64) -> Mat<f64> {
+    /// Seeded xorshift uniform deviates in `[−½, ½)`.
+    fn xorshift(seed: u64) -> impl FnMut() -> f64 {
         let mut state = seed;
-        let mut rnd = || {
+        move || {
             state ^= state << 13;
             state ^= state >> 7;
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        }
+    }
+
+    fn spd(n: usize, seed: u64) -> Mat<f64> {
+        let mut rnd = xorshift(seed);
         // a few large directions over a noise bulk, like a signal Gram
         let b = Mat::from_fn(n + 20, n, |i, j| {
             rnd()
@@ -599,13 +604,7 @@ mod tests {
     /// extreme-magnitude tridiagonals; the trace is preserved.
     #[test]
     fn pwk_eigenvalues_match_faer() {
-        let mut state = 0x2545_F491_4F6C_DD1Du64;
-        let mut rnd = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = xorshift(0x2545_F491_4F6C_DD1D);
         let mut cases: Vec<(&str, Vec<f64>, Vec<f64>)> = Vec::new();
         for n in [1usize, 2, 3, 7, 64, 301, 1000] {
             let d: Vec<f64> = (0..n).map(|_| rnd()).collect();
@@ -713,10 +712,6 @@ mod tests {
             }
         }
     }
-}
-#[cfg(test)]
-mod hankel_gram_tests {
-    use faer::Mat;
 
     /// The Gram of a noisy multi-tone Hankel matrix (a graded spectrum whose
     /// lower eigenvalues all fall in one inverse-iteration cluster): the top
@@ -725,13 +720,7 @@ mod hankel_gram_tests {
     #[test]
     fn graded_gram_vectors_are_orthonormal() {
         let (n, d) = (1500usize, 6000usize);
-        let mut s = 12345u64;
-        let mut g = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut g = xorshift(12345);
         let y: Vec<f64> = (0..n + d)
             .map(|i| {
                 let t = i as f64;
@@ -744,7 +733,7 @@ mod hankel_gram_tests {
         let x = Mat::<f64>::from_fn(d, n, |r, c| y[r + c]);
         let gram: Mat<f64> = x.transpose() * &x;
         for r in [20usize, 187, 400] {
-            let (vals, v) = super::top_eigen(gram.clone(), n, |_| r).unwrap();
+            let (vals, v) = top_eigen(gram.clone(), n, |_| r).unwrap();
             let vtv = v.transpose() * &v;
             let gv = &gram * &v;
             for k in 0..r {
