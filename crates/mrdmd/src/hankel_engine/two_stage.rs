@@ -272,6 +272,10 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
     panels
 }
 
+/// Stage-1 panels applied together in the back-transformation (one pass
+/// over the vectors per group; groups of 1, 3, 4 and 8 are tested too).
+const APPLY_Q1_GROUP: usize = 2;
+
 /// Trailing-matrix rows below which a stage-1 panel's QR and small products
 /// run on one thread (thread synchronisation costs more than it gains).
 const SMALL_PANEL_ROWS: usize = 4096;
@@ -915,21 +919,62 @@ impl TwoStage {
     /// `z ← Q₁ z` (the stage-1 panels in reverse order, GEMMs).
     fn apply_q1(&self, mut z: MatMut<'_, f64>, par: Par) {
         let n = z.nrows();
-        // reverse panel order: z[row0..] ← (I − V S Vᵀ) z[row0..]
-        for panel in self.panels.iter().rev() {
-            let m = n - panel.row0;
-            let v = &panel.v;
-            let mut zs = z.rb_mut().subrows_mut(panel.row0, m);
-            let vtz: Mat<f64> = v.transpose() * zs.rb();
-            let svtz: Mat<f64> = &panel.s * &vtz;
+        let group = APPLY_Q1_GROUP;
+        // reverse order of groups of panels p..p+g: their product
+        // H_p ⋯ H_{p+g−1} = I − V T Vᵀ in compact form (LAPACK `dlarft`'s
+        // recurrence on blocks: appending a panel (V_q, S_q) to (V, T) gives
+        // T ← [T, −T (VᵀV_q) S_q; 0, S_q]), then
+        // z[row0..] ← (I − V T Vᵀ) z[row0..]: one pass over z per group
+        let mut end = self.panels.len();
+        while end > 0 {
+            let start = end.saturating_sub(group);
+            let first = &self.panels[start];
+            let row0 = first.row0;
+            let m = n - row0;
+            let (v, t) = if end - start == 1 {
+                (first.v.clone(), first.s.clone())
+            } else {
+                let widths: usize = self.panels[start..end].iter().map(|p| p.v.ncols()).sum();
+                let mut v = Mat::<f64>::zeros(m, widths);
+                let mut t = Mat::<f64>::zeros(widths, widths);
+                let mut k = 0;
+                for panel in &self.panels[start..end] {
+                    let (off, w) = (panel.row0 - row0, panel.v.ncols());
+                    v.as_mut()
+                        .submatrix_mut(off, k, m - off, w)
+                        .copy_from(panel.v.as_ref());
+                    if k > 0 {
+                        // −T (VᵀV_q) S_q for the columns of this panel
+                        let vtvq = product(
+                            v.as_ref().subcols(0, k).transpose(),
+                            v.as_ref().subcols(k, w),
+                            par,
+                        );
+                        let tv = product(t.as_ref().submatrix(0, 0, k, k), vtvq.as_ref(), Par::Seq);
+                        let block = product(tv.as_ref(), panel.s.as_ref(), Par::Seq);
+                        t.as_mut()
+                            .submatrix_mut(0, k, k, w)
+                            .copy_from(block.as_ref() * faer::Scale(-1.0));
+                    }
+                    t.as_mut()
+                        .submatrix_mut(k, k, w, w)
+                        .copy_from(panel.s.as_ref());
+                    k += w;
+                }
+                (v, t)
+            };
+            let mut zs = z.rb_mut().subrows_mut(row0, m);
+            let vtz = product(v.transpose(), zs.rb(), par);
+            let tvtz = product(t.as_ref(), vtz.as_ref(), par);
             matmul(
                 zs.rb_mut(),
                 Accum::Add,
                 v.as_ref(),
-                svtz.as_ref(),
+                tvtz.as_ref(),
                 -1.0,
                 par,
             );
+            end = start;
         }
     }
 
