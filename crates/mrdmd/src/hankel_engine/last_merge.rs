@@ -91,20 +91,16 @@ impl Basis {
                 *b = c * v - s * u;
             }
         };
+        // columns p, q of a half, rotated in place
+        let within = |a: &mut Mat<f64>, p: usize, q: usize| {
+            let (mut x, mut y) = (col_vec(a, p), col_vec(a, q));
+            rot(&mut x, &mut y);
+            set_col(a, p, &x);
+            set_col(a, q, &y);
+        };
         match (self.kind[p], self.kind[q]) {
-            (Column::Top, Column::Top) => {
-                let (mut x, mut y) = (col_vec(&self.q1, p), col_vec(&self.q1, q));
-                rot(&mut x, &mut y);
-                set_col(&mut self.q1, p, &x);
-                set_col(&mut self.q1, q, &y);
-            }
-            (Column::Bottom, Column::Bottom) => {
-                let (pp, qq) = (p - self.m, q - self.m);
-                let (mut x, mut y) = (col_vec(&self.q2, pp), col_vec(&self.q2, qq));
-                rot(&mut x, &mut y);
-                set_col(&mut self.q2, pp, &x);
-                set_col(&mut self.q2, qq, &y);
-            }
+            (Column::Top, Column::Top) => within(&mut self.q1, p, q),
+            (Column::Bottom, Column::Bottom) => within(&mut self.q2, p - self.m, q - self.m),
             _ => {
                 let (mut x, mut y) = (self.column(p), self.column(q));
                 rot(&mut x, &mut y);
@@ -320,25 +316,14 @@ fn merge(d: &[f64], e: &[f64], r: usize, full: FullEvd) -> Result<(Mat<f64>, usi
     let par = faer::get_global_parallelism();
     let mut x = Mat::<f64>::zeros(n, r);
     let Basis { q1, q2, dense, .. } = basis;
-    let q1 = Mat::<f64>::from_fn(m, top.len(), |i, a| q1[(i, top[a])]);
-    matmul(
-        x.as_mut().subrows_mut(0, m),
-        Accum::Replace,
-        q1.as_ref(),
-        u1.as_ref(),
-        1.0,
-        par,
-    );
+    // the used columns of a half, gathered, times their coefficients
+    let half = |q: &Mat<f64>, cols: &[usize], u: &Mat<f64>, out: faer::MatMut<'_, f64>| {
+        let gathered = Mat::<f64>::from_fn(q.nrows(), cols.len(), |i, a| q[(i, cols[a])]);
+        matmul(out, Accum::Replace, gathered.as_ref(), u.as_ref(), 1.0, par);
+    };
+    half(&q1, &top, &u1, x.as_mut().subrows_mut(0, m));
     drop(q1);
-    let q2 = Mat::<f64>::from_fn(n - m, bottom.len(), |i, a| q2[(i, bottom[a])]);
-    matmul(
-        x.as_mut().subrows_mut(m, n - m),
-        Accum::Replace,
-        q2.as_ref(),
-        u2.as_ref(),
-        1.0,
-        par,
-    );
+    half(&q2, &bottom, &u2, x.as_mut().subrows_mut(m, n - m));
     drop(q2);
     if nd > 0 {
         let dm = Mat::<f64>::from_fn(n, nd, |i, y| dense[y][i]);

@@ -504,15 +504,10 @@ fn cholesky_certifies(g: &Mat<c64>, t: f64) -> bool {
         return false;
     }
     let s = t * h + 4.0 * (r as f64 + 1.0) * f64::EPSILON * trace;
-    let shifted = Mat::<c64>::from_fn(r, r, |i, j| {
-        if i < j {
-            c64::new(0.0, 0.0)
-        } else if i == j {
-            g[(i, i)] - c64::new(s, 0.0)
-        } else {
-            g[(i, j)]
-        }
-    });
+    let mut shifted = g.clone();
+    for i in 0..r {
+        shifted[(i, i)] -= c64::new(s, 0.0);
+    }
     shifted.llt(Side::Lower).is_ok()
 }
 
@@ -1141,8 +1136,8 @@ mod tests {
         }
     }
 
-    /// The LU shortcut gives the SVD path's amplitudes when `W` is well
-    /// conditioned, and declines when a singular value is near the cut-off.
+    /// The Cholesky certificate never claims a conditioning bound that does
+    /// not hold and decides the clear cases.
     #[test]
     fn cholesky_certificate_is_sound_and_decides_clear_cases() {
         // Ψ = U diag(σ) Vᴴ with σ log-spaced from 1 to σ_min: κ(ΨᴴΨ) = σ_min⁻²
@@ -1183,6 +1178,8 @@ mod tests {
         assert!(!cholesky_certifies(&bad, t));
     }
 
+    /// The LU shortcut gives the SVD path's amplitudes when `W` is well
+    /// conditioned, and declines when a singular value is near the cut-off.
     #[test]
     fn amplitudes_by_lu_match_the_svd_path() {
         for (r, seed) in [(5usize, 1u64), (40, 2), (120, 3)] {

@@ -273,7 +273,7 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
 }
 
 /// Stage-1 panels applied together in the back-transformation (one pass
-/// over the vectors per group; groups of 1, 3, 4 and 8 are tested too).
+/// over the vectors per group; any group size is valid, 2 measured best).
 const APPLY_Q1_GROUP: usize = 2;
 
 /// Trailing-matrix rows below which a stage-1 panel's QR and small products
@@ -714,13 +714,7 @@ fn reflect_batch<const W: usize, const S: usize>(zt: &mut [f64], batch: &[Batche
             match *op {
                 BatchOp::Single(i) => {
                     let (row, len, tau, tail) = batch[i];
-                    reflect_chunk::<S, PAIR_LANES>(
-                        &mut zt[row * S..(row + len) * S],
-                        tail,
-                        tau,
-                        c,
-                        fused,
-                    );
+                    reflect_chunk::<S>(&mut zt[row * S..(row + len) * S], tail, tau, c, fused);
                 }
                 BatchOp::Pair {
                     row,
@@ -756,15 +750,10 @@ enum BatchOp {
     },
 }
 
-/// Columns `c .. c + L` of [`reflect_batch`] for one reflector.
+/// Columns `c .. c + PAIR_LANES` of [`reflect_batch`] for one reflector.
 #[inline(always)]
-fn reflect_chunk<const S: usize, const L: usize>(
-    rows: &mut [f64],
-    tail: &[f64],
-    tau: f64,
-    c: usize,
-    fused: bool,
-) {
+fn reflect_chunk<const S: usize>(rows: &mut [f64], tail: &[f64], tau: f64, c: usize, fused: bool) {
+    const L: usize = PAIR_LANES;
     let madd = |a: f64, b: f64, c: f64| if fused { a.mul_add(b, c) } else { a * b + c };
     let (head, rest) = rows.split_at_mut(S);
     let (rest, _) = rest.as_chunks_mut::<S>();
@@ -931,9 +920,7 @@ impl TwoStage {
             let first = &self.panels[start];
             let row0 = first.row0;
             let m = n - row0;
-            let (v, t) = if end - start == 1 {
-                (first.v.clone(), first.s.clone())
-            } else {
+            let merged = (end - start > 1).then(|| {
                 let widths: usize = self.panels[start..end].iter().map(|p| p.v.ncols()).sum();
                 let mut v = Mat::<f64>::zeros(m, widths);
                 let mut t = Mat::<f64>::zeros(widths, widths);
@@ -951,10 +938,14 @@ impl TwoStage {
                             par,
                         );
                         let tv = product(t.as_ref().submatrix(0, 0, k, k), vtvq.as_ref(), Par::Seq);
-                        let block = product(tv.as_ref(), panel.s.as_ref(), Par::Seq);
-                        t.as_mut()
-                            .submatrix_mut(0, k, k, w)
-                            .copy_from(block.as_ref() * faer::Scale(-1.0));
+                        matmul(
+                            t.as_mut().submatrix_mut(0, k, k, w),
+                            Accum::Replace,
+                            tv.as_ref(),
+                            panel.s.as_ref(),
+                            -1.0,
+                            Par::Seq,
+                        );
                     }
                     t.as_mut()
                         .submatrix_mut(k, k, w, w)
@@ -962,18 +953,15 @@ impl TwoStage {
                     k += w;
                 }
                 (v, t)
+            });
+            let (v, t) = match &merged {
+                Some((v, t)) => (v.as_ref(), t.as_ref()),
+                None => (first.v.as_ref(), first.s.as_ref()),
             };
             let mut zs = z.rb_mut().subrows_mut(row0, m);
             let vtz = product(v.transpose(), zs.rb(), par);
-            let tvtz = product(t.as_ref(), vtz.as_ref(), par);
-            matmul(
-                zs.rb_mut(),
-                Accum::Add,
-                v.as_ref(),
-                tvtz.as_ref(),
-                -1.0,
-                par,
-            );
+            let tvtz = product(t, vtz.as_ref(), par);
+            matmul(zs.rb_mut(), Accum::Add, v, tvtz.as_ref(), -1.0, par);
             end = start;
         }
     }
