@@ -108,7 +108,7 @@ pub(crate) fn tridiagonalise(mut owned: Mat<f64>, n: usize, b: usize, par: Par) 
     } else {
         1
     };
-    let sweeps = stage2(&mut ab, n, b, threads);
+    let sweeps = stage2(&mut ab, n, b, threads, has_avx2_fma());
     if super::trace_on() {
         eprintln!(
             "mrdmd trace: n {n}: stage 2 (band to tridiagonal) {:.2} s",
@@ -291,53 +291,111 @@ fn product(a: MatRef<'_, f64>, b: MatRef<'_, f64>, par: Par) -> Mat<f64> {
 /// [`sym_rank2k_lower`] (64/128/256 measured within 1 % at `n = 2050`).
 const BLOCK_COLS: usize = 128;
 
+/// Rows per tile below the diagonal block in [`sym_lower_times`] (a tile is
+/// used twice while it sits in L2).
+const SYMM_TILE_ROWS: usize = 256;
+
+/// Rows per tile below the diagonal block in [`sym_rank2k_lower`].
+const RANK2K_TILE_ROWS: usize = 512;
+
+/// One tile of the stored lower triangle: rows `r0..r0+h` of the block
+/// columns `j0..j0+w` (`r0 == j0`: the diagonal block, `h == w`).
+#[derive(Clone, Copy)]
+struct Tile {
+    r0: usize,
+    h: usize,
+    j0: usize,
+    w: usize,
+}
+
+/// The lower triangle of an `m × m` matrix cut into [`BLOCK_COLS`]-column
+/// blocks, each a diagonal tile and tiles of at most `rows` rows below it,
+/// in column-major order.
+fn lower_tiles(m: usize, rows: usize) -> Vec<Tile> {
+    let mut tiles = Vec::new();
+    let mut j0 = 0;
+    while j0 < m {
+        let w = BLOCK_COLS.min(m - j0);
+        tiles.push(Tile {
+            r0: j0,
+            h: w,
+            j0,
+            w,
+        });
+        let below = m - j0 - w;
+        // equal heights, none above `rows`
+        let pieces = below.div_ceil(rows);
+        for p in 0..pieces {
+            let (a, b) = (p * below / pieces, (p + 1) * below / pieces);
+            tiles.push(Tile {
+                r0: j0 + w + a,
+                h: b - a,
+                j0,
+                w,
+            });
+        }
+        j0 += w;
+    }
+    tiles
+}
+
+/// Splits `tiles` into at most `parts` contiguous runs of nearly equal area
+/// (a diagonal tile counts half).
+fn balanced_runs(tiles: &[Tile], parts: usize) -> Vec<&[Tile]> {
+    let area = |t: &Tile| {
+        if t.r0 == t.j0 {
+            (t.w * (t.w + 1) / 2) as f64
+        } else {
+            (t.h * t.w) as f64
+        }
+    };
+    let total: f64 = tiles.iter().map(area).sum();
+    let mut runs = Vec::with_capacity(parts);
+    let (mut start, mut acc) = (0usize, 0.0f64);
+    for (i, t) in tiles.iter().enumerate() {
+        acc += area(t);
+        let target = total * (runs.len() + 1) as f64 / parts as f64;
+        if acc >= target && runs.len() + 1 < parts {
+            runs.push(&tiles[start..=i]);
+            start = i + 1;
+        }
+    }
+    if start < tiles.len() {
+        runs.push(&tiles[start..]);
+    }
+    runs
+}
+
 /// `A V` for the symmetric `A` whose lower triangle is stored, reading each
-/// stored entry once: for each 128-column block of the lower triangle, its
-/// diagonal block by two small triangular products and the rows below in
-/// 256-row tiles, each tile `C` used twice while it sits in L2
-/// (`Y_R += C V_J`, `Y_J += Cᵀ V_R`). Block columns run in parallel (rayon,
-/// interleaved groups, two per thread) into private accumulators that are
-/// summed at the end. Two triangular
-/// products over the whole triangle (faer) stream it twice and ran at
-/// ≈ 23 GFLOP/s at `n = 2050` on the project machine.
+/// stored entry once: the lower triangle in tiles (a [`BLOCK_COLS`]-column
+/// diagonal block by two small triangular products, then
+/// [`SYMM_TILE_ROWS`]-row tiles below it, each tile `C` used twice while it
+/// sits in L2: `Y_R += C V_J`, `Y_J += Cᵀ V_R`). In parallel the tiles are
+/// cut into contiguous runs of equal area, four per thread, each run into a
+/// private accumulator, summed at the end (block columns as work items were
+/// unbalanced: at `m = 1000`, 8 columns of heights 1000 … 104 gave 26
+/// GFLOP/s on two threads against 18 on one).
 fn sym_lower_times(a: MatRef<'_, f64>, v: MatRef<'_, f64>, par: Par) -> Mat<f64> {
-    const NB: usize = BLOCK_COLS;
-    const RB: usize = 256;
     let (m, k) = (a.nrows(), v.ncols());
-    let nblocks = m.div_ceil(NB);
-    let block = |mut y: Mat<f64>, jb: usize| -> Mat<f64> {
-        let (j0, j1) = (jb * NB, ((jb + 1) * NB).min(m));
-        let w = j1 - j0;
-        let d = a.submatrix(j0, j0, w, w);
-        let vj = v.subrows(j0, w);
-        triangular::matmul(
-            y.as_mut().subrows_mut(j0, w),
-            BlockStructure::Rectangular,
-            Accum::Add,
-            d,
-            BlockStructure::TriangularLower,
-            vj,
-            BlockStructure::Rectangular,
-            1.0,
-            Par::Seq,
-        );
-        triangular::matmul(
-            y.as_mut().subrows_mut(j0, w),
-            BlockStructure::Rectangular,
-            Accum::Add,
-            d.transpose(),
-            BlockStructure::StrictTriangularUpper,
-            vj,
-            BlockStructure::Rectangular,
-            1.0,
-            Par::Seq,
-        );
-        let mut r0 = j1;
-        while r0 < m {
-            let h = RB.min(m - r0);
-            let c = a.submatrix(r0, j0, h, w);
+    let tile = |mut y: Mat<f64>, t: &Tile| -> Mat<f64> {
+        let vj = v.subrows(t.j0, t.w);
+        if t.r0 == t.j0 {
+            // the diagonal block made whole (one GEMM runs faster than the
+            // two triangular products of the same flops)
+            let d = a.submatrix(t.j0, t.j0, t.w, t.w);
+            let full = Mat::from_fn(t.w, t.w, |i, j| if i >= j { d[(i, j)] } else { d[(j, i)] });
             matmul(
-                y.as_mut().subrows_mut(r0, h),
+                y.as_mut().subrows_mut(t.j0, t.w),
+                Accum::Add,
+                full.as_ref(),
+                vj,
+                1.0,
+                Par::Seq,
+            );
+        } else {
+            let c = a.submatrix(t.r0, t.j0, t.h, t.w);
+            matmul(
+                y.as_mut().subrows_mut(t.r0, t.h),
                 Accum::Add,
                 c,
                 vj,
@@ -345,35 +403,40 @@ fn sym_lower_times(a: MatRef<'_, f64>, v: MatRef<'_, f64>, par: Par) -> Mat<f64>
                 Par::Seq,
             );
             matmul(
-                y.as_mut().subrows_mut(j0, w),
+                y.as_mut().subrows_mut(t.j0, t.w),
                 Accum::Add,
                 c.transpose(),
-                v.subrows(r0, h),
+                v.subrows(t.r0, t.h),
                 1.0,
                 Par::Seq,
             );
-            r0 += h;
         }
         y
     };
-    if par.degree() <= 1 || nblocks < 2 {
-        return (0..nblocks).fold(Mat::zeros(m, k), block);
+    let tiles = lower_tiles(m, SYMM_TILE_ROWS);
+    if par.degree() <= 1 || tiles.len() < 2 {
+        return tiles.iter().fold(Mat::zeros(m, k), tile);
     }
-    // two interleaved groups of block columns per thread (the triangle's
-    // columns shrink, interleaving balances them): one accumulator each
-    let groups = (2 * par.degree()).min(nblocks);
-    (0..groups)
+    // one accumulator per rayon split (not per run), summed in place
+    balanced_runs(&tiles, 4 * par.degree())
         .into_par_iter()
-        .map(|g| (g..nblocks).step_by(groups).fold(Mat::zeros(m, k), block))
-        .reduce(|| Mat::<f64>::zeros(m, k), |x, y| x + y)
+        .fold(
+            || Mat::<f64>::zeros(m, k),
+            |acc, run| run.iter().fold(acc, tile),
+        )
+        .reduce_with(|mut x, y| {
+            x += y;
+            x
+        })
+        .unwrap_or_else(|| Mat::zeros(m, k))
 }
 
 /// `A ← A − V Wᵀ − W Vᵀ` on the lower triangle of `A`, as one product
-/// `[V W] [W V]ᵀ` per 128-column block (a triangular one on the diagonal
-/// block, a plain GEMM below it), each stored entry read and written once;
-/// blocks in parallel (rayon; they are disjoint column ranges).
+/// `[V W] [W V]ᵀ` per tile of the lower triangle (a triangular one on the
+/// diagonal block, plain GEMMs on the [`RANK2K_TILE_ROWS`]-row tiles below),
+/// each stored entry read and written once; tiles in parallel (rayon; they
+/// are disjoint, and equal-sized tiles balance the threads).
 fn sym_rank2k_lower(a: MatMut<'_, f64>, v: MatRef<'_, f64>, w: MatRef<'_, f64>, par: Par) {
-    const NB: usize = BLOCK_COLS;
     let (m, k) = (a.nrows(), v.ncols());
     let cat = |p: MatRef<'_, f64>, q: MatRef<'_, f64>| {
         Mat::from_fn(
@@ -383,46 +446,50 @@ fn sym_rank2k_lower(a: MatMut<'_, f64>, v: MatRef<'_, f64>, w: MatRef<'_, f64>, 
         )
     };
     let (vw, wv) = (cat(v, w), cat(w, v));
-    let mut blocks: Vec<(usize, MatMut<'_, f64>)> = Vec::with_capacity(m.div_ceil(NB));
+    // the tiles as disjoint views, in the order of `lower_tiles`
+    let tiles = lower_tiles(m, RANK2K_TILE_ROWS);
+    let mut views: Vec<(Tile, MatMut<'_, f64>)> = Vec::with_capacity(tiles.len());
     let mut rest = a;
-    let mut j0 = 0;
-    while j0 < m {
-        let (left, right) = rest.split_at_col_mut(NB.min(m - j0));
-        let width = left.ncols();
-        blocks.push((j0, left));
+    let mut it = tiles.iter().peekable();
+    while let Some(&first) = it.next() {
+        let (left, right) = rest.split_at_col_mut(first.w);
         rest = right;
-        j0 += width;
+        // rows above the diagonal block are not touched
+        let (_, col) = left.split_at_row_mut(first.j0);
+        let (diag, mut below) = col.split_at_row_mut(first.w);
+        views.push((first, diag));
+        while let Some(&&t) = it.peek() {
+            if t.j0 != first.j0 {
+                break;
+            }
+            it.next();
+            let (piece, tail) = below.split_at_row_mut(t.h);
+            views.push((t, piece));
+            below = tail;
+        }
     }
-    let update = |(j0, mut col): (usize, MatMut<'_, f64>)| {
-        let width = col.ncols();
-        let wv_j = wv.subrows(j0, width).transpose();
-        triangular::matmul(
-            col.rb_mut().subrows_mut(j0, width),
-            BlockStructure::TriangularLower,
-            Accum::Add,
-            vw.subrows(j0, width),
-            BlockStructure::Rectangular,
-            wv_j,
-            BlockStructure::Rectangular,
-            -1.0,
-            Par::Seq,
-        );
-        let below = m - j0 - width;
-        if below > 0 {
-            matmul(
-                col.rb_mut().subrows_mut(j0 + width, below),
+    let update = |(t, mut c): (Tile, MatMut<'_, f64>)| {
+        let wv_j = wv.subrows(t.j0, t.w).transpose();
+        if t.r0 == t.j0 {
+            triangular::matmul(
+                c.rb_mut(),
+                BlockStructure::TriangularLower,
                 Accum::Add,
-                vw.subrows(j0 + width, below),
+                vw.subrows(t.j0, t.w),
+                BlockStructure::Rectangular,
                 wv_j,
+                BlockStructure::Rectangular,
                 -1.0,
                 Par::Seq,
             );
+        } else {
+            matmul(c, Accum::Add, vw.subrows(t.r0, t.h), wv_j, -1.0, Par::Seq);
         }
     };
     if par.degree() <= 1 {
-        blocks.into_iter().for_each(update);
+        views.into_iter().for_each(update);
     } else {
-        blocks.into_par_iter().for_each(update);
+        views.into_par_iter().for_each(update);
     }
 }
 
@@ -472,6 +539,21 @@ impl Band {
         // SAFETY: in bounds (asserted); exclusive by the sweep schedule.
         unsafe { std::slice::from_raw_parts_mut(self.ptr.add(at), len) }
     }
+
+    /// The `B` memory cells `c·2b + i ..` for `c − B < i ≤ c`: rows `c..i+B`
+    /// of column `c`, preceded by `c − i` cells of column `c − 1`'s slot
+    /// (its rows `i + 2b .. c + 2b`, which [`full_step`] masks out). Read
+    /// only. Those cells are ≥ `b + 2` rows below column `c − 1`'s diagonal,
+    /// in no window of another sweep that runs concurrently (`stage2`'s
+    /// lag), so reading them races with nothing.
+    #[inline(always)]
+    fn window<const B: usize>(&self, i: usize, c: usize) -> &[f64; B] {
+        assert!(i <= c && c < i + B && c * self.st + i + B <= self.len);
+        let at = c * self.st + i;
+        // SAFETY: in bounds (asserted); no concurrent writer (above).
+        let s = unsafe { std::slice::from_raw_parts(self.ptr.add(at), B) };
+        s.try_into().expect("B cells")
+    }
 }
 
 /// Sweeps run concurrently only if the earlier one has finished this many
@@ -490,7 +572,13 @@ const STAGE2_PARALLEL_MIN: usize = 700;
 /// previous sweep is [`SWEEP_LAG`] steps ahead (the schedule of PLASMA's
 /// `sb2st`); the arithmetic, and so the result, is that of the sequential
 /// order.
-fn stage2(ab: &mut [f64], n: usize, b: usize, threads: usize) -> Vec<(Vec<Reflector>, Vec<f64>)> {
+fn stage2(
+    ab: &mut [f64],
+    n: usize,
+    b: usize,
+    threads: usize,
+    avx2: bool,
+) -> Vec<(Vec<Reflector>, Vec<f64>)> {
     if b < 2 || n < 3 {
         return Vec::new();
     }
@@ -508,7 +596,7 @@ fn stage2(ab: &mut [f64], n: usize, b: usize, threads: usize) -> Vec<(Vec<Reflec
         let mut scratch = vec![0.0f64; 3 * b];
         for j in (t..nsweeps).step_by(threads) {
             let prev = (j > 0).then(|| &progress[j - 1]);
-            let (r, tl) = sweep(&band, n, b, j, prev, &progress[j], &mut scratch);
+            let (r, tl) = sweep(&band, n, b, j, prev, &progress[j], &mut scratch, avx2);
             out.push((j, r, tl));
         }
         out
@@ -532,8 +620,11 @@ fn stage2(ab: &mut [f64], n: usize, b: usize, threads: usize) -> Vec<(Vec<Reflec
 /// bulge to the end of the band. `prev` is the previous sweep's count of
 /// finished steps (`usize::MAX` when done), `mine` this sweep's.
 ///
-/// Compiled twice, for baseline x86-64 (SSE2) and for AVX2, chosen at run
-/// time; no fused multiply–add is used, so both give the same bits.
+/// Steps with a full-length reflector (`b` = 32 or 64) go to
+/// [`full_step_avx2`] when `avx2` (the CPU has AVX2 and FMA), all others to
+/// the general code below, which is compiled twice, for baseline x86-64
+/// (SSE2) and for AVX2, and uses no fused multiply–add. The result depends
+/// only on `avx2`, not on the thread count.
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn sweep(
     band: &Band,
@@ -543,6 +634,7 @@ fn sweep(
     prev: Option<&AtomicUsize>,
     mine: &AtomicUsize,
     scratch: &mut [f64],
+    avx2: bool,
 ) -> (Vec<Reflector>, Vec<f64>) {
     let (v, rest) = scratch.split_at_mut(b);
     let (p, q) = rest.split_at_mut(b);
@@ -576,64 +668,74 @@ fn sweep(
                     *e = 0.0;
                 }
                 let v = &v[..len];
-                // left: A(r0..=r1, cc+1..r0) ← H · (…)
-                for c in cc + 1..r0 {
-                    let colc = band.col(r0, c, len);
-                    let f = tau * dot(colc, v);
-                    for (a, vi) in colc.iter_mut().zip(v) {
-                        *a -= f * vi;
-                    }
-                }
-                // two-sided on the diagonal block C = A(r0..=r1, r0..=r1):
-                // p = τCv, w = p − ½τ(pᵀv)v, C ← C − v wᵀ − w vᵀ
-                let p = &mut p[..len];
-                p.iter_mut().for_each(|x| *x = 0.0);
-                for u in 0..len {
-                    let colu = band.col(r0 + u, r0 + u, len - u);
-                    // colu[t − u] = C(t, u), t ≥ u: the column's share of
-                    // p[u..] (an axpy) and p[u] += C(u+1.., u)ᵀ v[u+1..]
-                    // (a dot with independent partial sums): both vectorise
-                    let vu = v[u];
-                    for (pt, cu) in p[u..].iter_mut().zip(colu.iter()) {
-                        *pt += cu * vu;
-                    }
-                    p[u] += dot(&colu[1..], &v[u + 1..]);
-                }
-                let mut pv = 0.0;
-                for t in 0..len {
-                    p[t] *= tau;
-                    pv += p[t] * v[t];
-                }
-                let alpha = -0.5 * tau * pv;
-                for t in 0..len {
-                    p[t] += alpha * v[t];
-                }
-                for u in 0..len {
-                    let (vu, wu) = (v[u], p[u]);
-                    let colu = band.col(r0 + u, r0 + u, len - u);
-                    for ((c, vt), pt) in colu.iter_mut().zip(&v[u..]).zip(&p[u..]) {
-                        *c -= vt * wu + pt * vu;
-                    }
-                }
-                // right: E = A(s0..=s1, r0..=r1) ← E · H
-                if r1 + 1 < n {
-                    let s0 = r1 + 1;
-                    let s1 = (r1 + b).min(n - 1);
-                    let h = s1 - s0 + 1;
-                    let q = &mut q[..h];
-                    q.iter_mut().for_each(|x| *x = 0.0);
-                    for u in 0..len {
-                        let colu = band.col(s0, r0 + u, h);
-                        let vu = v[u];
-                        for (qi, e) in q.iter_mut().zip(colu.iter()) {
-                            *qi += e * vu;
+                let below = (r1 + b).min(n - 1).saturating_sub(r1);
+                let full = len == b && (below == 0 || below == b);
+                if full && b == 32 && avx2 {
+                    // SAFETY: AVX2 and FMA detected
+                    unsafe { full_step_avx2::<32>(band, cc, r0, v, tau, below > 0) };
+                } else if full && b == 64 && avx2 {
+                    // SAFETY: as above
+                    unsafe { full_step_avx2::<64>(band, cc, r0, v, tau, below > 0) };
+                } else {
+                    // left: A(r0..=r1, cc+1..r0) ← H · (…)
+                    for c in cc + 1..r0 {
+                        let colc = band.col(r0, c, len);
+                        let f = tau * dot(colc, v);
+                        for (a, vi) in colc.iter_mut().zip(v) {
+                            *a -= f * vi;
                         }
                     }
+                    // two-sided on the diagonal block C = A(r0..=r1, r0..=r1):
+                    // p = τCv, w = p − ½τ(pᵀv)v, C ← C − v wᵀ − w vᵀ
+                    let p = &mut p[..len];
+                    p.iter_mut().for_each(|x| *x = 0.0);
                     for u in 0..len {
-                        let f = tau * v[u];
-                        let colu = band.col(s0, r0 + u, h);
-                        for (e, qi) in colu.iter_mut().zip(q.iter()) {
-                            *e -= qi * f;
+                        let colu = band.col(r0 + u, r0 + u, len - u);
+                        // colu[t − u] = C(t, u), t ≥ u: the column's share of
+                        // p[u..] (an axpy) and p[u] += C(u+1.., u)ᵀ v[u+1..]
+                        // (a dot with independent partial sums): both vectorise
+                        let vu = v[u];
+                        for (pt, cu) in p[u..].iter_mut().zip(colu.iter()) {
+                            *pt += cu * vu;
+                        }
+                        p[u] += dot(&colu[1..], &v[u + 1..]);
+                    }
+                    let mut pv = 0.0;
+                    for t in 0..len {
+                        p[t] *= tau;
+                        pv += p[t] * v[t];
+                    }
+                    let alpha = -0.5 * tau * pv;
+                    for t in 0..len {
+                        p[t] += alpha * v[t];
+                    }
+                    for u in 0..len {
+                        let (vu, wu) = (v[u], p[u]);
+                        let colu = band.col(r0 + u, r0 + u, len - u);
+                        for ((c, vt), pt) in colu.iter_mut().zip(&v[u..]).zip(&p[u..]) {
+                            *c -= vt * wu + pt * vu;
+                        }
+                    }
+                    // right: E = A(s0..=s1, r0..=r1) ← E · H
+                    if r1 + 1 < n {
+                        let s0 = r1 + 1;
+                        let s1 = (r1 + b).min(n - 1);
+                        let h = s1 - s0 + 1;
+                        let q = &mut q[..h];
+                        q.iter_mut().for_each(|x| *x = 0.0);
+                        for u in 0..len {
+                            let colu = band.col(s0, r0 + u, h);
+                            let vu = v[u];
+                            for (qi, e) in q.iter_mut().zip(colu.iter()) {
+                                *qi += e * vu;
+                            }
+                        }
+                        for u in 0..len {
+                            let f = tau * v[u];
+                            let colu = band.col(s0, r0 + u, h);
+                            for (e, qi) in colu.iter_mut().zip(q.iter()) {
+                                *e -= qi * f;
+                            }
                         }
                     }
                 }
@@ -656,6 +758,160 @@ fn sweep(
     }
     mine.store(usize::MAX, Ordering::Release);
     (reflectors, tails)
+}
+
+/// One bulge-chasing step of [`sweep`] for a reflector of the full length
+/// `B` (the band width, 32 or 64) with a full `B`-row block below it
+/// (`right`) or none, in AVX2 registers: the same three applications as
+/// the general code, arranged so that nothing waits on memory. The dot
+/// products of the left application are all formed before any column is
+/// updated; `p = C v` for the diagonal block reads each stored column as
+/// the whole `B`-cell window from row `r0` with the cells above the
+/// diagonal masked out ([`Band::window`]), so that `p` and `q = E v` are
+/// accumulated in registers. (The general code's running sums through
+/// memory, each iteration's vector loads straddling the previous one's
+/// stores, and its one-at-a-time dot products made a step ≈ 2.5 µs at
+/// `b = 32` on the project machine.) Fused multiply–adds.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn full_step_avx2<const B: usize>(
+    band: &Band,
+    cc: usize,
+    r0: usize,
+    v: &[f64],
+    tau: f64,
+    right: bool,
+) {
+    use std::arch::x86_64::*;
+    const { assert!(B % 8 == 0) };
+    let nv = B / 4;
+    assert!(v.len() == B && r0 > cc && r0 - cc <= B);
+    let vp = v.as_ptr();
+    let load = |p: *const f64| _mm256_loadu_pd(p);
+    let hsum = |x: __m256d| {
+        let lo = _mm256_castpd256_pd128(x);
+        let hi = _mm256_extractf128_pd::<1>(x);
+        let s = _mm_add_pd(lo, hi);
+        _mm_cvtsd_f64(_mm_add_sd(s, _mm_unpackhi_pd(s, s)))
+    };
+    // SAFETY (all pointer arithmetic below): every column pointer comes from
+    // `Band::col` / `Band::window`, which assert that `B` cells are in
+    // bounds; offsets stay below `B`.
+    // left: A(r0.., c) ← H A(r0.., c) for the columns between cc and r0
+    let left = r0 - cc - 1;
+    let mut f = [0.0f64; B];
+    for (i, fi) in f.iter_mut().enumerate().take(left) {
+        let col = band.col(r0, cc + 1 + i, B).as_ptr();
+        let (mut a0, mut a1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        for k in (0..nv).step_by(2) {
+            a0 = _mm256_fmadd_pd(load(col.add(4 * k)), load(vp.add(4 * k)), a0);
+            a1 = _mm256_fmadd_pd(load(col.add(4 * k + 4)), load(vp.add(4 * k + 4)), a1);
+        }
+        *fi = tau * hsum(_mm256_add_pd(a0, a1));
+    }
+    for (i, &fi) in f.iter().enumerate().take(left) {
+        let col = band.col(r0, cc + 1 + i, B).as_mut_ptr();
+        let g = _mm256_set1_pd(fi);
+        for k in 0..nv {
+            let c = col.add(4 * k);
+            _mm256_storeu_pd(c, _mm256_fnmadd_pd(g, load(vp.add(4 * k)), load(c)));
+        }
+    }
+    // diagonal block C (lower triangle stored): p = C v = L v + L̃ᵀ v (L
+    // with the diagonal, L̃ without), both from column u's window
+    let lane = _mm256_set_pd(3.0, 2.0, 1.0, 0.0);
+    let mut p = [_mm256_setzero_pd(); 16];
+    let mut part = [_mm256_setzero_pd(); B];
+    for u in 0..B {
+        let w = band.window::<B>(r0, r0 + u).as_ptr();
+        let vu = _mm256_set1_pd(v[u]);
+        let uf = _mm256_set1_pd(u as f64);
+        let mut acc = _mm256_setzero_pd();
+        for k in u / 4..nv {
+            let t = _mm256_add_pd(lane, _mm256_set1_pd((4 * k) as f64));
+            let x = load(w.add(4 * k));
+            let lower = _mm256_and_pd(x, _mm256_cmp_pd::<_CMP_GE_OQ>(t, uf));
+            let strict = _mm256_and_pd(x, _mm256_cmp_pd::<_CMP_GT_OQ>(t, uf));
+            p[k] = _mm256_fmadd_pd(lower, vu, p[k]);
+            acc = _mm256_fmadd_pd(strict, load(vp.add(4 * k)), acc);
+        }
+        part[u] = acc;
+    }
+    let mut pw = [0.0f64; B];
+    for k in 0..nv {
+        _mm256_storeu_pd(pw.as_mut_ptr().add(4 * k), p[k]);
+    }
+    let mut pv = 0.0;
+    for t in 0..B {
+        pw[t] = (pw[t] + hsum(part[t])) * tau;
+        pv += pw[t] * v[t];
+    }
+    let alpha = -0.5 * tau * pv;
+    for t in 0..B {
+        pw[t] += alpha * v[t];
+    }
+    // C ← C − v wᵀ − w vᵀ (w = pw) on the stored lower triangle: whole
+    // window chunks, the diagonal one stored under a mask
+    let wp = pw.as_ptr();
+    for u in 0..B {
+        let w = band.window::<B>(r0, r0 + u).as_ptr() as *mut f64;
+        let (vu, wu) = (_mm256_set1_pd(v[u]), _mm256_set1_pd(pw[u]));
+        let k0 = u / 4;
+        for k in k0..nv {
+            let c = w.add(4 * k);
+            let x = _mm256_fnmadd_pd(load(vp.add(4 * k)), wu, load(c));
+            let x = _mm256_fnmadd_pd(load(wp.add(4 * k)), vu, x);
+            if k == k0 {
+                let t = _mm256_add_pd(lane, _mm256_set1_pd((4 * k) as f64));
+                let keep = _mm256_cmp_pd::<_CMP_GE_OQ>(t, _mm256_set1_pd(u as f64));
+                _mm256_maskstore_pd(c, _mm256_castpd_si256(keep), x);
+            } else {
+                _mm256_storeu_pd(c, x);
+            }
+        }
+    }
+    if !right {
+        return;
+    }
+    // right: E = A(r0+B.., r0..r0+B) ← E H: q = E v, E −= q (τv)ᵀ
+    let s0 = r0 + B;
+    let mut q = [_mm256_setzero_pd(); 16];
+    for u in 0..B {
+        let col = band.col(s0, r0 + u, B).as_ptr();
+        let vu = _mm256_set1_pd(v[u]);
+        for k in 0..nv {
+            q[k] = _mm256_fmadd_pd(load(col.add(4 * k)), vu, q[k]);
+        }
+    }
+    for u in 0..B {
+        let col = band.col(s0, r0 + u, B).as_mut_ptr();
+        let g = _mm256_set1_pd(tau * v[u]);
+        for k in 0..nv {
+            let c = col.add(4 * k);
+            _mm256_storeu_pd(c, _mm256_fnmadd_pd(q[k], g, load(c)));
+        }
+    }
+}
+
+/// Stand-in off x86-64, where [`has_avx2_fma`] is false.
+#[cfg(not(target_arch = "x86_64"))]
+unsafe fn full_step_avx2<const B: usize>(_: &Band, _: usize, _: usize, _: &[f64], _: f64, _: bool) {
+    unreachable!("AVX2 kernel called off x86-64")
+}
+
+/// Whether [`full_step_avx2`] can run on this CPU.
+fn has_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 /// One stage-2 reflector in a batch of [`reflect_batch`]: first row, length,
@@ -1169,10 +1425,10 @@ mod tests {
                 }
             }
             let mut ab1 = ab.clone();
-            let s1 = stage2(&mut ab1, n, b, 1);
+            let s1 = stage2(&mut ab1, n, b, 1, has_avx2_fma());
             for threads in [2, 3, 4] {
                 let mut abt = ab.clone();
-                let st = stage2(&mut abt, n, b, threads);
+                let st = stage2(&mut abt, n, b, threads, has_avx2_fma());
                 assert!(ab1 == abt, "n {n} b {b} threads {threads}: band differs");
                 assert_eq!(s1.len(), st.len());
                 for ((r1, t1), (rt, tt)) in s1.iter().zip(&st) {
@@ -1182,6 +1438,47 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The AVX2 step kernel and the general code reduce the same band to
+    /// the same tridiagonal matrix up to rounding (b = 32 and 64, the widths
+    /// the kernel serves, with band ends where the general code takes over).
+    #[test]
+    fn vector_step_kernel_matches_the_general_code() {
+        if !has_avx2_fma() {
+            return;
+        }
+        for &(n, b) in &[(200usize, 32usize), (301, 32), (257, 64), (400, 64)] {
+            let a = sym(n, 17 + n as u64);
+            let mut w = a.clone();
+            let _ = stage1(w.as_mut(), b, Par::Seq);
+            let ld = 2 * b + 1;
+            let mut ab = vec![0.0f64; n * ld];
+            for c in 0..n {
+                for i in c..(c + b + 1).min(n) {
+                    ab[c * (ld - 1) + i] = w[(i, c)];
+                }
+            }
+            let mut general = ab.clone();
+            let sg = stage2(&mut general, n, b, 1, false);
+            let sv = stage2(&mut ab, n, b, 2, true);
+            assert_eq!(sg.len(), sv.len());
+            // the tridiagonal entries are not forward stable, its eigenvalues
+            // are: both sets within a few ε‖A‖ n of each other
+            let eig = |band: &[f64]| {
+                let d: Vec<f64> = (0..n).map(|c| band[c * (ld - 1) + c]).collect();
+                let e: Vec<f64> = (0..n - 1).map(|c| band[c * (ld - 1) + c + 1]).collect();
+                let mut l = super::super::symeig::pwk_eigenvalues(&d, &e).expect("converges");
+                l.sort_by(f64::total_cmp);
+                l
+            };
+            let scale = a.norm_max() * n as f64;
+            let worst = eig(&general)
+                .iter()
+                .zip(eig(&ab))
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(worst <= 1e-13 * scale, "n {n} b {b}: {worst:e}");
         }
     }
 
