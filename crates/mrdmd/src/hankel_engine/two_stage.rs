@@ -55,11 +55,12 @@ struct Panel {
 }
 
 /// One stage-2 reflector `H = I − τ v vᵀ` on rows `row..row+len`,
-/// `v = [1, tails[at..at+len−1]]`.
+/// `v = [1, tails[arena][at..at+len−1]]`.
 struct Reflector {
     row: usize,
     len: usize,
     tau: f64,
+    arena: usize,
     at: usize,
 }
 
@@ -71,8 +72,10 @@ pub(crate) struct TwoStage {
     /// Sub-diagonal of `T` (`n − 1` entries).
     pub off: Vec<f64>,
     panels: Vec<Panel>,
-    /// Per sweep (in order): its reflectors and their tails.
-    sweeps: Vec<(Vec<Reflector>, Vec<f64>)>,
+    /// Per sweep (in order): its reflectors.
+    sweeps: Vec<Vec<Reflector>>,
+    /// The reflectors' tails, one arena per stage-2 thread.
+    tails: Vec<Vec<f64>>,
 }
 
 /// Reduces the symmetric matrix in the leading `n × n` block of `owned`
@@ -108,7 +111,7 @@ pub(crate) fn tridiagonalise(mut owned: Mat<f64>, n: usize, b: usize, par: Par) 
     } else {
         1
     };
-    let sweeps = stage2(&mut ab, n, b, threads, has_avx2_fma());
+    let (sweeps, tails) = stage2(&mut ab, n, b, threads, has_avx2_fma());
     if super::trace_on() {
         eprintln!(
             "mrdmd trace: n {n}: stage 2 (band to tridiagonal) {:.2} s",
@@ -124,6 +127,7 @@ pub(crate) fn tridiagonalise(mut owned: Mat<f64>, n: usize, b: usize, par: Par) 
         off,
         panels,
         sweeps,
+        tails,
     }
 }
 
@@ -567,20 +571,27 @@ const STAGE2_PARALLEL_MIN: usize = 700;
 
 /// Stage 2: band (width `b`, skewed storage of [`tridiagonalise`]) to
 /// tridiagonal by bulge chasing. Returns the reflectors in the order of the
-/// sequential algorithm (sweep by sweep). With `threads > 1` sweeps
-/// `j ≡ t (mod threads)` run on thread `t`, each step waiting until the
-/// previous sweep is [`SWEEP_LAG`] steps ahead (the schedule of PLASMA's
-/// `sb2st`); the arithmetic, and so the result, is that of the sequential
-/// order.
+/// sequential algorithm (sweep by sweep) and their tails (one arena per
+/// thread, so that no tail is copied). With `threads > 1` every sweep is
+/// cut into `threads` runs of consecutive steps, run `t` on thread `t`:
+/// thread 0 chases the bulges through the top of the band, thread 1 takes
+/// each over where thread 0 leaves it, and so on, so that each thread keeps
+/// to one stretch of the band (in its cache) and a bulge crosses between
+/// cores once per sweep. Each step waits until the previous sweep is
+/// [`SWEEP_LAG`] steps ahead and its own run's first step until the
+/// previous run of the same sweep is done; the arithmetic, and so the
+/// result, is that of the sequential order. (Whole sweeps dealt out in turn
+/// (PLASMA's `sb2st` schedule) moved every step's window between the cores:
+/// two threads gained 1.25× at `n = 2050`.)
 fn stage2(
     ab: &mut [f64],
     n: usize,
     b: usize,
     threads: usize,
     avx2: bool,
-) -> Vec<(Vec<Reflector>, Vec<f64>)> {
+) -> (Vec<Vec<Reflector>>, Vec<Vec<f64>>) {
     if b < 2 || n < 3 {
-        return Vec::new();
+        return (Vec::new(), Vec::new());
     }
     let band = Band {
         ptr: ab.as_mut_ptr(),
@@ -590,70 +601,115 @@ fn stage2(
     let nsweeps = n - 2;
     let threads = threads.clamp(1, nsweeps);
     let progress: Vec<AtomicUsize> = (0..nsweeps).map(|_| AtomicUsize::new(0)).collect();
-    // (sweep, its reflectors with `at` local to its tails)
-    let run = |t: usize| -> Vec<(usize, Vec<Reflector>, Vec<f64>)> {
+    // (sweep, run, its reflectors), and the thread's tails
+    type Piece = (usize, usize, Vec<Reflector>);
+    let run = |t: usize| -> (Vec<Piece>, Vec<f64>) {
         let mut out = Vec::new();
+        let mut arena = Vec::new();
         let mut scratch = vec![0.0f64; 3 * b];
-        for j in (t..nsweeps).step_by(threads) {
+        for j in 0..nsweeps {
+            // sweep j has ⌈(n − j − 1)/b⌉ steps
+            let steps = (n - j - 1).div_ceil(b);
+            let (lo, hi) = (steps * t / threads, steps * (t + 1) / threads);
+            if lo == hi {
+                continue;
+            }
             let prev = (j > 0).then(|| &progress[j - 1]);
-            let (r, tl) = sweep(&band, n, b, j, prev, &progress[j], &mut scratch, avx2);
-            out.push((j, r, tl));
+            let r = sweep(
+                &band,
+                n,
+                b,
+                j,
+                (lo, hi),
+                prev,
+                &progress[j],
+                &mut scratch,
+                avx2,
+                (t, &mut arena),
+            );
+            out.push((j, t, r));
         }
-        out
+        (out, arena)
     };
-    let mut per_sweep: Vec<(usize, Vec<Reflector>, Vec<f64>)> = if threads == 1 {
-        run(0)
+    let per_thread: Vec<(Vec<Piece>, Vec<f64>)> = if threads == 1 {
+        vec![run(0)]
     } else {
         std::thread::scope(|scope| {
             let handles: Vec<_> = (0..threads).map(|t| scope.spawn(move || run(t))).collect();
             handles
                 .into_iter()
-                .flat_map(|h| h.join().expect("a stage-2 sweep thread panicked"))
+                .map(|h| h.join().expect("a stage-2 sweep thread panicked"))
                 .collect()
         })
     };
-    per_sweep.sort_by_key(|(j, _, _)| *j);
-    per_sweep.into_iter().map(|(_, r, t)| (r, t)).collect()
+    let (mut pieces, mut arenas) = (Vec::new(), Vec::with_capacity(threads));
+    for (p, a) in per_thread {
+        pieces.extend(p);
+        arenas.push(a);
+    }
+    pieces.sort_by_key(|&(j, t, _)| (j, t));
+    let mut sweeps: Vec<Vec<Reflector>> = Vec::with_capacity(nsweeps);
+    let mut last = usize::MAX;
+    for (j, _, refl) in pieces {
+        if j == last {
+            sweeps.last_mut().expect("pushed below").extend(refl);
+        } else {
+            sweeps.push(refl);
+            last = j;
+        }
+    }
+    (sweeps, arenas)
 }
 
-/// One sweep `j`: reduces column `j` to tridiagonal form and chases the
-/// bulge to the end of the band. `prev` is the previous sweep's count of
-/// finished steps (`usize::MAX` when done), `mine` this sweep's.
+/// Steps `lo..hi` of sweep `j` (all of them: column `j` reduced to
+/// tridiagonal form and the bulge chased to the end of the band). `prev` is
+/// the previous sweep's count of finished steps (`usize::MAX` when done),
+/// `mine` this sweep's: step `lo` waits until it reaches `lo`.
 ///
 /// Steps with a full-length reflector (`b` = 32 or 64) go to
 /// [`full_step_avx2`] when `avx2` (the CPU has AVX2 and FMA), all others to
 /// the general code below, which is compiled twice, for baseline x86-64
 /// (SSE2) and for AVX2, and uses no fused multiply–add. The result depends
 /// only on `avx2`, not on the thread count.
+#[allow(clippy::too_many_arguments)]
 #[multiversion(targets("x86_64+avx2+fma"))]
 fn sweep(
     band: &Band,
     n: usize,
     b: usize,
     j: usize,
+    (lo, hi): (usize, usize),
     prev: Option<&AtomicUsize>,
     mine: &AtomicUsize,
     scratch: &mut [f64],
     avx2: bool,
-) -> (Vec<Reflector>, Vec<f64>) {
+    (arena, tails): (usize, &mut Vec<f64>),
+) -> Vec<Reflector> {
     let (v, rest) = scratch.split_at_mut(b);
     let (p, q) = rest.split_at_mut(b);
     let mut reflectors = Vec::new();
-    let mut tails = Vec::new();
-    let mut cc = j;
-    let mut r0 = j + 1;
-    let mut k = 0usize;
+    let wait = |counter: &AtomicUsize, target: usize| {
+        let mut spins = 0u32;
+        while counter.load(Ordering::Acquire) < target {
+            spins += 1;
+            if spins < 64 {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+    };
+    // step k reduces column `cc` (j for k = 0, r0 − b after) into rows
+    // r0 = j + 1 + k·b …
+    let mut r0 = j + 1 + lo * b;
+    let mut cc = if lo == 0 { j } else { r0 - b };
+    let mut k = lo;
+    if lo > 0 {
+        wait(mine, lo);
+    }
     loop {
         if let Some(prev) = prev {
-            let mut spins = 0u32;
-            while prev.load(Ordering::Acquire) < k + SWEEP_LAG {
-                spins += 1;
-                if spins < 64 {
-                    std::hint::spin_loop();
-                } else {
-                    std::thread::yield_now();
-                }
-            }
+            wait(prev, k + SWEEP_LAG);
         }
         let r1 = (r0 + b - 1).min(n - 1);
         let len = r1 - r0 + 1;
@@ -743,6 +799,7 @@ fn sweep(
                     row: r0,
                     len,
                     tau,
+                    arena,
                     at: tails.len(),
                 });
                 tails.extend_from_slice(&v[1..]);
@@ -750,14 +807,17 @@ fn sweep(
         }
         k += 1;
         if r1 + 1 >= n {
+            mine.store(usize::MAX, Ordering::Release);
             break;
         }
         mine.store(k, Ordering::Release);
+        if k == hi {
+            break;
+        }
         cc = r0;
         r0 = r1 + 1;
     }
-    mine.store(usize::MAX, Ordering::Release);
-    (reflectors, tails)
+    reflectors
 }
 
 /// One bulge-chasing step of [`sweep`] for a reflector of the full length
@@ -786,7 +846,7 @@ unsafe fn full_step_avx2<const B: usize>(
     right: bool,
 ) {
     use std::arch::x86_64::*;
-    const { assert!(B % 8 == 0) };
+    const { assert!(B.is_multiple_of(8)) };
     let nv = B / 4;
     assert!(v.len() == B && r0 > cc && r0 - cc <= B);
     let vp = v.as_ptr();
@@ -1135,7 +1195,7 @@ impl TwoStage {
                 // the smallest pending step in the group
                 let mut k_min = usize::MAX;
                 for (jj, j) in (g0..g_end).enumerate() {
-                    let (refl, _) = &self.sweeps[j];
+                    let refl = &self.sweeps[j];
                     if let Some(h) = refl.get(cursor[jj]) {
                         k_min = k_min.min(h.row - j - 1);
                     }
@@ -1147,10 +1207,11 @@ impl TwoStage {
                 // multiples of b, so "row − j − 1" orders steps), latest sweep first
                 batch.clear();
                 for (jj, j) in (g0..g_end).enumerate().rev() {
-                    let (refl, tails) = &self.sweeps[j];
+                    let refl = &self.sweeps[j];
                     if let Some(h) = refl.get(cursor[jj]) {
                         if h.row - j - 1 == k_min {
-                            batch.push((h.row, h.len, h.tau, &tails[h.at..h.at + h.len - 1]));
+                            let tail = &self.tails[h.arena][h.at..h.at + h.len - 1];
+                            batch.push((h.row, h.len, h.tau, tail));
                             cursor[jj] += 1;
                         }
                     }
@@ -1413,7 +1474,7 @@ mod tests {
 
     #[test]
     fn concurrent_sweeps_give_the_sequential_result_bit_for_bit() {
-        for &(n, b) in &[(300, 8), (257, 16), (100, 40)] {
+        for &(n, b) in &[(300, 8), (257, 16), (100, 40), (400, 32), (300, 64)] {
             let a = sym(n, 5 + n as u64);
             let mut w = a.clone();
             let _ = stage1(w.as_mut(), b, Par::Seq);
@@ -1425,16 +1486,20 @@ mod tests {
                 }
             }
             let mut ab1 = ab.clone();
-            let s1 = stage2(&mut ab1, n, b, 1, has_avx2_fma());
+            let (s1, a1) = stage2(&mut ab1, n, b, 1, has_avx2_fma());
             for threads in [2, 3, 4] {
                 let mut abt = ab.clone();
-                let st = stage2(&mut abt, n, b, threads, has_avx2_fma());
+                let (st, at) = stage2(&mut abt, n, b, threads, has_avx2_fma());
                 assert!(ab1 == abt, "n {n} b {b} threads {threads}: band differs");
                 assert_eq!(s1.len(), st.len());
-                for ((r1, t1), (rt, tt)) in s1.iter().zip(&st) {
-                    assert!(t1 == tt && r1.len() == rt.len());
+                for (r1, rt) in s1.iter().zip(&st) {
+                    assert!(r1.len() == rt.len());
                     for (x, y) in r1.iter().zip(rt) {
-                        assert!(x.row == y.row && x.len == y.len && x.tau == y.tau && x.at == y.at);
+                        let tail = |h: &Reflector, a: &[Vec<f64>]| {
+                            a[h.arena][h.at..h.at + h.len - 1].to_vec()
+                        };
+                        assert!(x.row == y.row && x.len == y.len && x.tau == y.tau);
+                        assert!(tail(x, &a1) == tail(y, &at));
                     }
                 }
             }
@@ -1461,8 +1526,8 @@ mod tests {
                 }
             }
             let mut general = ab.clone();
-            let sg = stage2(&mut general, n, b, 1, false);
-            let sv = stage2(&mut ab, n, b, 2, true);
+            let (sg, _) = stage2(&mut general, n, b, 1, false);
+            let (sv, _) = stage2(&mut ab, n, b, 2, true);
             assert_eq!(sg.len(), sv.len());
             // the tridiagonal entries are not forward stable, its eigenvalues
             // are: both sets within a few ε‖A‖ n of each other
