@@ -256,16 +256,70 @@ impl Dmd {
     }
 }
 
+/// Matrices at least this large get faer's parallel eigensolver; smaller
+/// ones run on one thread, which is faster there (project machine, random
+/// matrices: `n = 186` 24 ms on one thread vs 39 ms on two, `n = 600`
+/// 0.39 vs 0.43 s, `n = 1200` 2.34 vs 1.98 s).
+const EIGEN_PARALLEL_MIN: usize = 1000;
+
 /// Eigen-decomposition of a real square matrix with unit-norm eigenvectors
 /// whose largest-magnitude entry is real and positive (LAPACK `geev`'s
-/// normalisation, as numpy returns them up to sign).
+/// normalisation, as numpy returns them up to sign). faer's real
+/// decomposition, whose complex pairs `λ, λ̄` come as adjacent columns
+/// `x, y` of real vectors (`x ± iy`, LAPACK `geev`'s layout).
 pub(crate) fn eigen_unit(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<c64>)> {
+    use faer::diag::Diag;
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::evd::{self, ComputeEigenvectors};
     let r = a.nrows();
-    let evd = a
-        .eigen()
-        .map_err(|_| Error::NoConvergence("the eigen-decomposition"))?;
-    let vals: Vec<c64> = evd.S().column_vector().iter().copied().collect();
-    let mut w = evd.U().to_owned();
+    let par = if r >= EIGEN_PARALLEL_MIN {
+        faer::get_global_parallelism()
+    } else {
+        faer::Par::Seq
+    };
+    let mut u = Mat::<f64>::zeros(r, r);
+    let (mut s_re, mut s_im) = (Diag::<f64>::zeros(r), Diag::<f64>::zeros(r));
+    let mut buf = MemBuffer::new(evd::evd_scratch::<f64>(
+        r,
+        ComputeEigenvectors::No,
+        ComputeEigenvectors::Yes,
+        par,
+        Default::default(),
+    ));
+    evd::evd_real(
+        a,
+        s_re.as_mut(),
+        s_im.as_mut(),
+        None,
+        Some(u.as_mut()),
+        par,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .map_err(|_| Error::NoConvergence("the eigen-decomposition"))?;
+    drop(buf);
+    let (s_re, s_im) = (s_re.column_vector(), s_im.column_vector());
+    let mut vals = Vec::with_capacity(r);
+    let mut w = Mat::<c64>::zeros(r, r);
+    let mut k = 0;
+    while k < r {
+        if s_im[k] == 0.0 || k + 1 == r {
+            vals.push(c64::new(s_re[k], s_im[k]));
+            for i in 0..r {
+                w[(i, k)] = c64::new(u[(i, k)], 0.0);
+            }
+            k += 1;
+        } else {
+            vals.push(c64::new(s_re[k], s_im[k]));
+            vals.push(c64::new(s_re[k], -s_im[k]));
+            for i in 0..r {
+                w[(i, k)] = c64::new(u[(i, k)], u[(i, k + 1)]);
+                w[(i, k + 1)] = c64::new(u[(i, k)], -u[(i, k + 1)]);
+            }
+            k += 2;
+        }
+    }
+    drop(u);
     for k in 0..r {
         let mut norm2 = 0.0;
         let mut big = c64::new(0.0, 0.0);
@@ -337,6 +391,61 @@ pub(crate) fn lstsq_min_norm(a: MatRef<'_, c64>, x: &[f64]) -> Result<Vec<c64>> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `eigen_unit` on one thread (small) and on the global parallelism
+    /// (at `EIGEN_PARALLEL_MIN`): `A w = λ w` for every pair, complex pairs
+    /// conjugate, unit vectors whose largest entry is real and positive, and
+    /// the eigenvalues of faer's complex-output decomposition.
+    #[test]
+    fn eigen_unit_pairs_and_normalisation() {
+        for &n in &[1usize, 2, 7, 60, EIGEN_PARALLEL_MIN] {
+            let mut state = 0x2545_F491_4F6C_DD1Du64 ^ n as u64;
+            let a = Mat::<f64>::from_fn(n, n, |_, _| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            });
+            let (vals, w) = eigen_unit(a.as_ref()).unwrap();
+            let aw = real_times_complex(a.as_ref(), w.as_ref());
+            let scale = a.norm_l2().max(1.0);
+            let mut complex = 0;
+            for k in 0..n {
+                let mut res = 0.0f64;
+                let (mut norm2, mut big) = (0.0, c64::new(0.0, 0.0));
+                for i in 0..n {
+                    res = res.max((aw[(i, k)] - vals[k] * w[(i, k)]).norm());
+                    norm2 += w[(i, k)].norm_sqr();
+                    if w[(i, k)].norm() > big.norm() {
+                        big = w[(i, k)];
+                    }
+                }
+                assert!(res <= 1e-10 * scale, "n {n} k {k}: residual {res:e}");
+                assert!((norm2 - 1.0).abs() <= 1e-12, "n {n} k {k}: norm² {norm2}");
+                assert!(
+                    big.im.abs() <= 1e-12 && big.re > 0.0,
+                    "n {n} k {k}: {big:?}"
+                );
+                if vals[k].im != 0.0 {
+                    complex += 1;
+                    let other = if vals[k].im > 0.0 { k + 1 } else { k - 1 };
+                    assert!(vals[other] == vals[k].conj(), "n {n} k {k}: pair");
+                }
+            }
+            if n >= 7 {
+                assert!(complex > 0, "n {n}: a random matrix has complex pairs");
+            }
+            let mut ours: Vec<c64> = vals.clone();
+            let evd = a.eigen().unwrap();
+            let mut faers: Vec<c64> = evd.S().column_vector().iter().copied().collect();
+            let key = |z: &c64| (z.re, z.im);
+            ours.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+            faers.sort_by(|x, y| key(x).partial_cmp(&key(y)).unwrap());
+            for (x, y) in ours.iter().zip(&faers) {
+                assert!((x - y).norm() <= 1e-9 * scale, "n {n}: {x:?} vs {y:?}");
+            }
+        }
+    }
 
     /// Snapshots of a sum of damped sinusoids observed through random-ish
     /// fixed spatial patterns: x_j = Σ_k Re(a_k v_k λ_k^j).
