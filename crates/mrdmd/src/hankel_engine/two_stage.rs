@@ -206,21 +206,11 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
         let mut a22 = a.rb_mut().submatrix_mut(row0, row0, m, m);
         // Y = A₂₂ V from the lower triangle: tril(A₂₂) V + stril(A₂₂)ᵀ V
         let mut y = sym_lower_times(a22.rb(), v.as_ref(), par);
-        // the previous panel's update, not yet applied to A₂₂:
-        // Y −= Vₚ (Wₚᵀ V) + Wₚ (Vₚᵀ V) on these rows
-        if let Some((vp, wp)) = &pending {
+        let prev = pending.as_ref().map(|(vp, wp)| {
             let off = vp.nrows() - m;
-            let (vp, wp) = (vp.subrows(off, m), wp.subrows(off, m));
-            let wtv = product(wp.transpose(), v.as_ref(), small);
-            let vtv = product(vp.transpose(), v.as_ref(), small);
-            matmul(y.as_mut(), Accum::Add, vp, wtv.as_ref(), -1.0, small);
-            matmul(y.as_mut(), Accum::Add, wp, vtv.as_ref(), -1.0, small);
-        }
-        let x = product(y.as_ref(), s.as_ref(), small);
-        let vtx = product(v.transpose(), x.as_ref(), small);
-        let mm = product(s.transpose(), vtx.as_ref(), small);
-        let mut w = x;
-        matmul(w.as_mut(), Accum::Add, v.as_ref(), mm.as_ref(), -0.5, small);
+            (vp.subrows(off, m), wp.subrows(off, m))
+        });
+        let w = panel_w(y.as_mut(), v.as_ref(), s.as_ref(), prev, par);
         panels.push(Panel {
             row0,
             s,
@@ -274,6 +264,110 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
     // a deferred update is always taken by the next panel
     debug_assert!(pending.is_none());
     panels
+}
+
+/// Rows from which [`panel_w`] runs on two threads.
+const PANEL_W_SPLIT_ROWS: usize = 512;
+
+/// A stage-1 panel's `W` from `Y = A₂₂ V` (overwritten): when the previous
+/// panel's update is still pending (`prev = (Vₚ, Wₚ)` on these rows),
+/// `Y −= Vₚ (Wₚᵀ V) + Wₚ (Vₚᵀ V)` first; then `X = Y S` and
+/// `W = X − ½ V (Sᵀ Vᵀ X)`. The rows are cut in two halves that run on two
+/// threads (the `b × b` reductions `WₚᵀV`, `VₚᵀV`, `VᵀX` summed over the
+/// halves); on one thread these products were ≈ 0.06 s of the 0.5 s
+/// stage 1 at `n = 2050`.
+fn panel_w(
+    y: MatMut<'_, f64>,
+    v: MatRef<'_, f64>,
+    s: MatRef<'_, f64>,
+    prev: Option<(MatRef<'_, f64>, MatRef<'_, f64>)>,
+    par: Par,
+) -> Mat<f64> {
+    let (m, k) = (y.nrows(), v.ncols());
+    let h = if par.degree() > 1 && m >= PANEL_W_SPLIT_ROWS {
+        m / 2
+    } else {
+        m
+    };
+    // f on rows 0..h and h..m (in parallel when both are non-empty)
+    fn halves<A: Send>(h: usize, m: usize, f: impl Fn(usize, usize) -> A + Sync) -> (A, Option<A>) {
+        if h == m {
+            (f(0, m), None)
+        } else {
+            let (a, b) = rayon::join(|| f(0, h), || f(h, m - h));
+            (a, Some(b))
+        }
+    }
+    let sum = |(a, b): (Mat<f64>, Option<Mat<f64>>)| match b {
+        Some(b) => a + b,
+        None => a,
+    };
+    let coupling = prev.map(|(vp, wp)| {
+        let wtv = sum(halves(h, m, |r, len| {
+            product(wp.subrows(r, len).transpose(), v.subrows(r, len), Par::Seq)
+        }));
+        let vtv = sum(halves(h, m, |r, len| {
+            product(vp.subrows(r, len).transpose(), v.subrows(r, len), Par::Seq)
+        }));
+        (vp, wp, wtv, vtv)
+    });
+    // X = (Y − …) S by halves, with each half's Vᵀ X
+    let mut x = Mat::<f64>::zeros(m, k);
+    let vtx = {
+        let (y0, y1) = y.split_at_row_mut(h);
+        let (x0, x1) = x.as_mut().split_at_row_mut(h);
+        let half = |r: usize, mut yh: MatMut<'_, f64>, mut xh: MatMut<'_, f64>| -> Mat<f64> {
+            let len = yh.nrows();
+            if let Some((vp, wp, wtv, vtv)) = &coupling {
+                matmul(
+                    yh.rb_mut(),
+                    Accum::Add,
+                    vp.subrows(r, len),
+                    wtv.as_ref(),
+                    -1.0,
+                    Par::Seq,
+                );
+                matmul(
+                    yh.rb_mut(),
+                    Accum::Add,
+                    wp.subrows(r, len),
+                    vtv.as_ref(),
+                    -1.0,
+                    Par::Seq,
+                );
+            }
+            matmul(xh.rb_mut(), Accum::Replace, yh.rb(), s, 1.0, Par::Seq);
+            product(v.subrows(r, len).transpose(), xh.rb(), Par::Seq)
+        };
+        if h == m {
+            half(0, y0, x0)
+        } else {
+            let (a, b) = rayon::join(|| half(0, y0, x0), || half(h, y1, x1));
+            a + b
+        }
+    };
+    let mm = product(s.transpose(), vtx.as_ref(), Par::Seq);
+    // W = X − ½ V M by halves
+    {
+        let (x0, x1) = x.as_mut().split_at_row_mut(h);
+        let half = |r: usize, mut xh: MatMut<'_, f64>| {
+            let len = xh.nrows();
+            matmul(
+                xh.rb_mut(),
+                Accum::Add,
+                v.subrows(r, len),
+                mm.as_ref(),
+                -0.5,
+                Par::Seq,
+            );
+        };
+        if h == m {
+            half(0, x0);
+        } else {
+            rayon::join(|| half(0, x0), || half(h, x1));
+        }
+    }
+    x
 }
 
 /// Stage-1 panels applied together in the back-transformation (one pass
