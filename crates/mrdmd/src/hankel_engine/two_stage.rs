@@ -162,11 +162,17 @@ fn inverse_factor(t: MatRef<'_, f64>) -> Mat<f64> {
 /// The explicit `V` (`m × nr`, unit lower trapezoidal) of a panel whose
 /// essentials are stored below the diagonal of `p`.
 fn explicit_v(p: MatRef<'_, f64>, nr: usize) -> Mat<f64> {
-    Mat::from_fn(p.nrows(), nr, |i, j| match i.cmp(&j) {
-        std::cmp::Ordering::Less => 0.0,
-        std::cmp::Ordering::Equal => 1.0,
-        std::cmp::Ordering::Greater => p[(i, j)],
-    })
+    // a column copy, then the unit upper triangle
+    let mut v = p.subcols(0, nr).to_owned();
+    for j in 0..nr {
+        for i in 0..j.min(v.nrows()) {
+            v[(i, j)] = 0.0;
+        }
+        if j < v.nrows() {
+            v[(j, j)] = 1.0;
+        }
+    }
+    v
 }
 
 /// Stage 1: dense to band (bandwidth `b`), lower triangle only.
@@ -221,18 +227,8 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
             // two panels' updates at once: a rank-4b update (fatter GEMMs)
             Some((vp, wp)) => {
                 let off = vp.nrows() - m;
-                let kp = vp.ncols();
-                let cat = |p: MatRef<'_, f64>, q: &Mat<f64>| {
-                    Mat::from_fn(m, kp + nr, |i, j| {
-                        if j < kp {
-                            p[(off + i, j)]
-                        } else {
-                            q[(i, j - kp)]
-                        }
-                    })
-                };
-                let (vv, ww) = (cat(vp.as_ref(), &v), cat(wp.as_ref(), &w));
-                sym_rank2k_lower(a22.rb_mut(), vv.as_ref(), ww.as_ref(), par);
+                let (vp, wp) = (vp.subrows(off, m), wp.subrows(off, m));
+                sym_rank2k_lower(a22.rb_mut(), &[vp, v.as_ref()], &[wp, w.as_ref()], par);
             }
             None if k + b + 1 < n => {
                 // defer: only the next panel's columns are brought up to date
@@ -258,7 +254,7 @@ fn stage1(mut a: MatMut<'_, f64>, b: usize, par: Par) -> Vec<Panel> {
                 );
                 pending = Some((v, w));
             }
-            None => sym_rank2k_lower(a22.rb_mut(), v.as_ref(), w.as_ref(), par),
+            None => sym_rank2k_lower(a22.rb_mut(), &[v.as_ref()], &[w.as_ref()], par),
         }
     }
     // a deferred update is always taken by the next panel
@@ -481,7 +477,12 @@ fn sym_lower_times(a: MatRef<'_, f64>, v: MatRef<'_, f64>, par: Par) -> Mat<f64>
             // the diagonal block made whole (one GEMM runs faster than the
             // two triangular products of the same flops)
             let d = a.submatrix(t.j0, t.j0, t.w, t.w);
-            let full = Mat::from_fn(t.w, t.w, |i, j| if i >= j { d[(i, j)] } else { d[(j, i)] });
+            let mut full = d.to_owned();
+            for j in 1..t.w {
+                for i in 0..j {
+                    full[(i, j)] = d[(j, i)];
+                }
+            }
             matmul(
                 y.as_mut().subrows_mut(t.j0, t.w),
                 Accum::Add,
@@ -529,19 +530,25 @@ fn sym_lower_times(a: MatRef<'_, f64>, v: MatRef<'_, f64>, par: Par) -> Mat<f64>
         .unwrap_or_else(|| Mat::zeros(m, k))
 }
 
-/// `A ← A − V Wᵀ − W Vᵀ` on the lower triangle of `A`, as one product
+/// `A ← A − V Wᵀ − W Vᵀ` (`V`, `W` given as column blocks, `V = [V₁ V₂ …]`)
+/// on the lower triangle of `A`, as one product
 /// `[V W] [W V]ᵀ` per tile of the lower triangle (a triangular one on the
 /// diagonal block, plain GEMMs on the [`RANK2K_TILE_ROWS`]-row tiles below),
 /// each stored entry read and written once; tiles in parallel (rayon; they
 /// are disjoint, and equal-sized tiles balance the threads).
-fn sym_rank2k_lower(a: MatMut<'_, f64>, v: MatRef<'_, f64>, w: MatRef<'_, f64>, par: Par) {
-    let (m, k) = (a.nrows(), v.ncols());
-    let cat = |p: MatRef<'_, f64>, q: MatRef<'_, f64>| {
-        Mat::from_fn(
-            m,
-            2 * k,
-            |i, j| if j < k { p[(i, j)] } else { q[(i, j - k)] },
-        )
+fn sym_rank2k_lower(a: MatMut<'_, f64>, v: &[MatRef<'_, f64>], w: &[MatRef<'_, f64>], par: Par) {
+    let m = a.nrows();
+    // [V₁ … W₁ …] and [W₁ … V₁ …], column blocks copied once (element-wise
+    // `from_fn` copies, twice, cost 0.05 s of the 0.49 s stage 1 at n = 2050)
+    let cat = |first: &[MatRef<'_, f64>], second: &[MatRef<'_, f64>]| {
+        let k: usize = first.iter().chain(second).map(|p| p.ncols()).sum();
+        let mut out = Mat::<f64>::zeros(m, k);
+        let mut c = 0;
+        for p in first.iter().chain(second) {
+            out.as_mut().subcols_mut(c, p.ncols()).copy_from(p);
+            c += p.ncols();
+        }
+        out
     };
     let (vw, wv) = (cat(v, w), cat(w, v));
     // the tiles as disjoint views, in the order of `lower_tiles`
