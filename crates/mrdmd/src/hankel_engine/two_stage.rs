@@ -645,19 +645,19 @@ impl Band {
         unsafe { std::slice::from_raw_parts_mut(self.ptr.add(at), len) }
     }
 
-    /// The `B` memory cells `c·2b + i ..` for `c − B < i ≤ c`: rows `c..i+B`
-    /// of column `c`, preceded by `c − i` cells of column `c − 1`'s slot
-    /// (its rows `i + 2b .. c + 2b`, which [`full_step`] masks out). Read
-    /// only. Those cells are ≥ `b + 2` rows below column `c − 1`'s diagonal,
-    /// in no window of another sweep that runs concurrently (`stage2`'s
-    /// lag), so reading them races with nothing.
+    /// A pointer to the `B` memory cells `c·2b + i ..` for `c − B < i ≤ c`:
+    /// rows `c..i+B` of column `c`, preceded by `c − i` cells of column
+    /// `c − 1`'s slot (its rows `i + 2b .. c + 2b`), which
+    /// [`full_step_avx2`] reads but masks out and never writes. Those cells
+    /// are ≥ `b + 2` rows below column `c − 1`'s diagonal, in no window of
+    /// another sweep that runs concurrently (`stage2`'s lag), so the reads
+    /// race with nothing. A raw pointer (no reference is formed), valid for
+    /// reads and writes of those `B` cells.
     #[inline(always)]
-    fn window<const B: usize>(&self, i: usize, c: usize) -> &[f64; B] {
+    fn window<const B: usize>(&self, i: usize, c: usize) -> *mut f64 {
         assert!(i <= c && c < i + B && c * self.st + i + B <= self.len);
-        let at = c * self.st + i;
-        // SAFETY: in bounds (asserted); no concurrent writer (above).
-        let s = unsafe { std::slice::from_raw_parts(self.ptr.add(at), B) };
-        s.try_into().expect("B cells")
+        // SAFETY: in bounds (asserted)
+        unsafe { self.ptr.add(c * self.st + i) }
     }
 }
 
@@ -987,7 +987,7 @@ unsafe fn full_step_avx2<const B: usize>(
     let mut p = [_mm256_setzero_pd(); 16];
     let mut part = [_mm256_setzero_pd(); B];
     for u in 0..B {
-        let w = band.window::<B>(r0, r0 + u).as_ptr();
+        let w = band.window::<B>(r0, r0 + u) as *const f64;
         let vu = _mm256_set1_pd(v[u]);
         let uf = _mm256_set1_pd(u as f64);
         let mut acc = _mm256_setzero_pd();
@@ -1018,7 +1018,7 @@ unsafe fn full_step_avx2<const B: usize>(
     // window chunks, the diagonal one stored under a mask
     let wp = pw.as_ptr();
     for u in 0..B {
-        let w = band.window::<B>(r0, r0 + u).as_ptr() as *mut f64;
+        let w = band.window::<B>(r0, r0 + u);
         let (vu, wu) = (_mm256_set1_pd(v[u]), _mm256_set1_pd(pw[u]));
         let k0 = u / 4;
         for k in k0..nv {
@@ -1454,6 +1454,21 @@ mod tests {
         &b + b.transpose()
     }
 
+    /// Stage 1 of `a` (bandwidth `b`) in stage 2's skewed band storage.
+    fn stage1_band(a: &Mat<f64>, b: usize) -> Vec<f64> {
+        let n = a.nrows();
+        let mut w = a.clone();
+        let _ = stage1(w.as_mut(), b, Par::Seq);
+        let ld = 2 * b + 1;
+        let mut ab = vec![0.0f64; n * ld];
+        for c in 0..n {
+            for i in c..(c + b + 1).min(n) {
+                ab[c * (ld - 1) + i] = w[(i, c)];
+            }
+        }
+        ab
+    }
+
     /// The explicit `Q₁Q₂` (apply to the identity) and `T`.
     fn explicit(a: &Mat<f64>, b: usize) -> (Mat<f64>, Mat<f64>) {
         let n = a.nrows();
@@ -1576,16 +1591,7 @@ mod tests {
     #[test]
     fn concurrent_sweeps_give_the_sequential_result_bit_for_bit() {
         for &(n, b) in &[(300, 8), (257, 16), (100, 40), (400, 32), (300, 64)] {
-            let a = sym(n, 5 + n as u64);
-            let mut w = a.clone();
-            let _ = stage1(w.as_mut(), b, Par::Seq);
-            let ld = 2 * b + 1;
-            let mut ab = vec![0.0f64; n * ld];
-            for c in 0..n {
-                for i in c..(c + b + 1).min(n) {
-                    ab[c * (ld - 1) + i] = w[(i, c)];
-                }
-            }
+            let ab = stage1_band(&sym(n, 5 + n as u64), b);
             let mut ab1 = ab.clone();
             let (s1, a1) = stage2(&mut ab1, n, b, 1, has_avx2_fma());
             for threads in [2, 3, 4] {
@@ -1617,15 +1623,8 @@ mod tests {
         }
         for &(n, b) in &[(200usize, 32usize), (301, 32), (257, 64), (400, 64)] {
             let a = sym(n, 17 + n as u64);
-            let mut w = a.clone();
-            let _ = stage1(w.as_mut(), b, Par::Seq);
+            let mut ab = stage1_band(&a, b);
             let ld = 2 * b + 1;
-            let mut ab = vec![0.0f64; n * ld];
-            for c in 0..n {
-                for i in c..(c + b + 1).min(n) {
-                    ab[c * (ld - 1) + i] = w[(i, c)];
-                }
-            }
             let mut general = ab.clone();
             let (sg, _) = stage2(&mut general, n, b, 1, false);
             let (sv, _) = stage2(&mut ab, n, b, 2, true);
