@@ -280,90 +280,71 @@ fn panel_w(
     par: Par,
 ) -> Mat<f64> {
     let (m, k) = (y.nrows(), v.ncols());
-    let h = if par.degree() > 1 && m >= PANEL_W_SPLIT_ROWS {
-        m / 2
-    } else {
-        m
-    };
-    // f on rows 0..h and h..m (in parallel when both are non-empty)
-    fn halves<A: Send>(h: usize, m: usize, f: impl Fn(usize, usize) -> A + Sync) -> (A, Option<A>) {
-        if h == m {
-            (f(0, m), None)
-        } else {
-            let (a, b) = rayon::join(|| f(0, h), || f(h, m - h));
-            (a, Some(b))
-        }
-    }
-    let sum = |(a, b): (Mat<f64>, Option<Mat<f64>>)| match b {
-        Some(b) => a + b,
-        None => a,
-    };
+    // rows 0..h and h..m; on one thread the second half is empty
+    let parallel = par.degree() > 1 && m >= PANEL_W_SPLIT_ROWS;
+    let h = if parallel { m / 2 } else { m };
     let coupling = prev.map(|(vp, wp)| {
-        let wtv = sum(halves(h, m, |r, len| {
-            product(wp.subrows(r, len).transpose(), v.subrows(r, len), Par::Seq)
-        }));
-        let vtv = sum(halves(h, m, |r, len| {
-            product(vp.subrows(r, len).transpose(), v.subrows(r, len), Par::Seq)
-        }));
-        (vp, wp, wtv, vtv)
+        let t = |p: MatRef<'_, f64>, r: usize, len: usize| {
+            product(p.subrows(r, len).transpose(), v.subrows(r, len), Par::Seq)
+        };
+        let ((wtv0, vtv0), (wtv1, vtv1)) = join_if(
+            parallel,
+            || (t(wp, 0, h), t(vp, 0, h)),
+            || (t(wp, h, m - h), t(vp, h, m - h)),
+        );
+        (vp, wp, wtv0 + wtv1, vtv0 + vtv1)
     });
     // X = (Y − …) S by halves, with each half's Vᵀ X
     let mut x = Mat::<f64>::zeros(m, k);
-    let vtx = {
-        let (y0, y1) = y.split_at_row_mut(h);
-        let (x0, x1) = x.as_mut().split_at_row_mut(h);
-        let half = |r: usize, mut yh: MatMut<'_, f64>, mut xh: MatMut<'_, f64>| -> Mat<f64> {
-            let len = yh.nrows();
-            if let Some((vp, wp, wtv, vtv)) = &coupling {
+    let (y0, y1) = y.split_at_row_mut(h);
+    let (x0, x1) = x.as_mut().split_at_row_mut(h);
+    let half = |r: usize, mut yh: MatMut<'_, f64>, mut xh: MatMut<'_, f64>| -> Mat<f64> {
+        let len = yh.nrows();
+        if let Some((vp, wp, wtv, vtv)) = &coupling {
+            for (p, c) in [(vp, wtv), (wp, vtv)] {
                 matmul(
                     yh.rb_mut(),
                     Accum::Add,
-                    vp.subrows(r, len),
-                    wtv.as_ref(),
-                    -1.0,
-                    Par::Seq,
-                );
-                matmul(
-                    yh.rb_mut(),
-                    Accum::Add,
-                    wp.subrows(r, len),
-                    vtv.as_ref(),
+                    p.subrows(r, len),
+                    c.as_ref(),
                     -1.0,
                     Par::Seq,
                 );
             }
-            matmul(xh.rb_mut(), Accum::Replace, yh.rb(), s, 1.0, Par::Seq);
-            product(v.subrows(r, len).transpose(), xh.rb(), Par::Seq)
-        };
-        if h == m {
-            half(0, y0, x0)
-        } else {
-            let (a, b) = rayon::join(|| half(0, y0, x0), || half(h, y1, x1));
-            a + b
         }
+        matmul(xh.rb_mut(), Accum::Replace, yh.rb(), s, 1.0, Par::Seq);
+        product(v.subrows(r, len).transpose(), xh.rb(), Par::Seq)
     };
-    let mm = product(s.transpose(), vtx.as_ref(), Par::Seq);
+    let (vtx0, vtx1) = join_if(parallel, || half(0, y0, x0), || half(h, y1, x1));
+    let mm = product(s.transpose(), (vtx0 + vtx1).as_ref(), Par::Seq);
     // W = X − ½ V M by halves
-    {
-        let (x0, x1) = x.as_mut().split_at_row_mut(h);
-        let half = |r: usize, mut xh: MatMut<'_, f64>| {
-            let len = xh.nrows();
-            matmul(
-                xh.rb_mut(),
-                Accum::Add,
-                v.subrows(r, len),
-                mm.as_ref(),
-                -0.5,
-                Par::Seq,
-            );
-        };
-        if h == m {
-            half(0, x0);
-        } else {
-            rayon::join(|| half(0, x0), || half(h, x1));
-        }
-    }
+    let (x0, x1) = x.as_mut().split_at_row_mut(h);
+    let half = |r: usize, xh: MatMut<'_, f64>| {
+        let len = xh.nrows();
+        matmul(
+            xh,
+            Accum::Add,
+            v.subrows(r, len),
+            mm.as_ref(),
+            -0.5,
+            Par::Seq,
+        );
+    };
+    join_if(parallel, || half(0, x0), || half(h, x1));
     x
+}
+
+/// `(a(), b())`, on two threads when `parallel`.
+fn join_if<A: Send, B: Send>(
+    parallel: bool,
+    a: impl FnOnce() -> A + Send,
+    b: impl FnOnce() -> B + Send,
+) -> (A, B) {
+    if parallel {
+        rayon::join(a, b)
+    } else {
+        (a(), b())
+    }
 }
 
 /// Stage-1 panels applied together in the back-transformation (one pass
@@ -462,7 +443,7 @@ fn balanced_runs(tiles: &[Tile], parts: usize) -> Vec<&[Tile]> {
 
 /// `A V` for the symmetric `A` whose lower triangle is stored, reading each
 /// stored entry once: the lower triangle in tiles (a [`BLOCK_COLS`]-column
-/// diagonal block by two small triangular products, then
+/// diagonal block by one GEMM on its symmetrised copy, then
 /// [`SYMM_TILE_ROWS`]-row tiles below it, each tile `C` used twice while it
 /// sits in L2: `Y_R += C V_J`, `Y_J += Cᵀ V_R`). In parallel the tiles are
 /// cut into contiguous runs of equal area, four per thread, each run into a
