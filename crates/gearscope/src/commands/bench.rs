@@ -232,6 +232,17 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     for e in &args.engines {
         engine(e)?;
     }
+    // every size checked before the table starts
+    let sizes = args
+        .sizes
+        .iter()
+        .map(|size| {
+            SIZES
+                .iter()
+                .find(|s| s.0 == size)
+                .with_context(|| format!("unknown size {size:?}: use small, medium or paper"))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
     std::fs::create_dir_all(&args.work_dir)
         .with_context(|| format!("cannot create {}", args.work_dir.display()))?;
     let exe = std::env::current_exe().context("cannot find the gearscope binary")?;
@@ -245,10 +256,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         "| size | n | d | max_level | engine | runs | wall (s, median) | CPU (s, median) | peak memory (MB) | first-bin rank/slow per level | r_0 rel. diff. vs PyDMD | PyDMD wall (s) | PyDMD CPU (s) | PyDMD peak (MB) | wall speed-up | CPU speed-up |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for size in &args.sizes {
-        let Some(&(name, n, d, max_level)) = SIZES.iter().find(|s| s.0 == size) else {
-            bail!("unknown size {size:?}: use small, medium or paper");
-        };
+    for &&(name, n, d, max_level) in &sizes {
         let runs = if name == "paper" {
             args.paper_runs
         } else {
