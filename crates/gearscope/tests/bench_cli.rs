@@ -1,20 +1,8 @@
 //! `gearscope bench`'s bad-input cases: one sentence, a non-zero exit, and no
 //! table started.
 
-use std::path::PathBuf;
-use std::process::Command;
-
-fn run(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(PathBuf::from(env!("CARGO_BIN_EXE_gearscope")))
-        .args(args)
-        .output()
-        .expect("run gearscope");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::run;
 
 #[test]
 fn bad_sizes_engines_and_runs_fail_before_the_table() {

@@ -1,23 +1,8 @@
 //! `gearscope detect` end to end: outputs, summary and every bad-input case.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn bin() -> PathBuf {
-    PathBuf::from(env!("CARGO_BIN_EXE_gearscope"))
-}
-
-fn run(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(bin())
-        .args(args)
-        .output()
-        .expect("run gearscope");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::run;
 
 /// A slow tone plus short impulses every 300 samples, with an angle column.
 fn write_signal(dir: &Path, n: usize, bad: Option<(usize, &str)>) -> PathBuf {

@@ -1,19 +1,7 @@
 //! `gearscope evaluate` end to end on a tiny protocol, and its bad-input cases.
 
-use std::path::PathBuf;
-use std::process::Command;
-
-fn run(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(PathBuf::from(env!("CARGO_BIN_EXE_gearscope")))
-        .args(args)
-        .output()
-        .expect("run gearscope");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::run;
 
 #[test]
 fn a_tiny_evaluation_writes_every_output_and_reuses_its_outcomes() {
