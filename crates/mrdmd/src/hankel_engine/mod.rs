@@ -52,6 +52,7 @@
 
 pub(crate) mod krylov;
 pub(crate) mod last_merge;
+pub(crate) mod mrrr;
 pub(crate) mod ops;
 pub(crate) mod symeig;
 pub(crate) mod two_stage;

@@ -18,7 +18,7 @@ use faer::linalg::temp_mat_scratch;
 use faer::prelude::{Reborrow, ReborrowMut};
 use faer::{ColRef, Conj, Mat};
 
-use super::{last_merge, two_stage};
+use super::{last_merge, mrrr, two_stage};
 use crate::error::{Error, Result};
 
 /// Matrices at least this large are tridiagonalised in two stages
@@ -70,7 +70,7 @@ pub(crate) fn top_eigen(
         vals.sort_by(|x, y| y.total_cmp(x));
         let r = choose(&vals).min(n);
         let t2 = std::time::Instant::now();
-        let mut z = top_tridiagonal_vectors(&ts.diag, &off, &vals[..r])?;
+        let mut z = top_tridiagonal_vectors(&ts.diag, &off, &vals, r)?;
         let t3 = std::time::Instant::now();
         ts.apply_q(z.as_mut(), par);
         if tr {
@@ -103,7 +103,7 @@ pub(crate) fn top_eigen(
     if r == 0 {
         return Ok((vals, Mat::zeros(n, 0)));
     }
-    let mut z = top_tridiagonal_vectors(&diag, &off, &vals[..r])?;
+    let mut z = top_tridiagonal_vectors(&diag, &off, &vals, r)?;
     let mut buf = MemBuffer::new(
         householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(
             n - 1,
@@ -123,15 +123,30 @@ pub(crate) fn top_eigen(
 }
 
 /// Eigenvectors of the tridiagonal `(d, e)` (`e.len() == n`, last entry
-/// unused) for its `lambdas.len()` largest eigenvalues `lambdas`: inverse
-/// iteration for a few, [`last_merge`] for many (faer's full divide and
-/// conquer below [`LAST_MERGE_MIN`] rows).
-fn top_tridiagonal_vectors(d: &[f64], e: &[f64], lambdas: &[f64]) -> Result<Mat<f64>> {
+/// unused) for its `r` largest eigenvalues (`vals`: all of them,
+/// non-increasing): [`mrrr`] from [`MRRR_MIN`] rows up; where it cannot
+/// vouch for its vectors, and below, inverse iteration for a few,
+/// [`last_merge`] for many (faer's full divide and conquer below
+/// [`LAST_MERGE_MIN`] rows).
+fn top_tridiagonal_vectors(d: &[f64], e: &[f64], vals: &[f64], r: usize) -> Result<Mat<f64>> {
     let n = d.len();
-    let r = lambdas.len();
     if r == 0 {
         return Ok(Mat::zeros(n, 0));
     }
+    if n >= MRRR_MIN {
+        let t = std::time::Instant::now();
+        let z = mrrr::top_vectors(d, &e[..n - 1], vals, r);
+        if z.is_none() && super::trace_on() {
+            eprintln!(
+                "mrdmd trace: MRRR n {n} r {r}: declined after {:.2} s",
+                t.elapsed().as_secs_f64()
+            );
+        }
+        if let Some(z) = z {
+            return Ok(z);
+        }
+    }
+    let lambdas = &vals[..r];
     if uses_inverse_iteration(n, r) {
         Ok(inverse_iteration(d, &e[..n - 1], lambdas, |_, _| {}))
     } else if n >= LAST_MERGE_MIN {
@@ -145,6 +160,9 @@ fn top_tridiagonal_vectors(d: &[f64], e: &[f64], lambdas: &[f64]) -> Result<Mat<
 /// [`last_merge`] (faer's divide and conquer on the two halves, the last
 /// merge for the wanted vectors only); below, from faer's divide and conquer.
 const LAST_MERGE_MIN: usize = 256;
+
+/// From this order up the tridiagonal eigenvectors come from [`mrrr`].
+pub(crate) const MRRR_MIN: usize = 128;
 
 /// Every eigenpair of the tridiagonal `(d, e)` (`e.len() + 1 == d.len()`) by
 /// faer's divide and conquer: eigenvalues (ascending) and unit eigenvectors.
@@ -744,7 +762,10 @@ mod tests {
             for k in 0..r {
                 for j in 0..r {
                     let want = if j == k { 1.0 } else { 0.0 };
-                    assert!((vtv[(j, k)] - want).abs() < 1e-12, "r {r}: ({j}, {k})");
+                    // MRRR: O(nε / relgap), here up to 1.4e-12 (divide and
+                    // conquer and inverse iteration gave below 1e-13)
+                    let dev = (vtv[(j, k)] - want).abs();
+                    assert!(dev < 1e-11, "r {r}: ({j}, {k}) {dev:e}");
                 }
                 let res = (0..n)
                     .map(|i| (gv[(i, k)] - vals[k] * v[(i, k)]).powi(2))
