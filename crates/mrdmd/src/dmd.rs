@@ -268,6 +268,25 @@ const EIGEN_PARALLEL_MIN: usize = 1000;
 /// decomposition, whose complex pairs `λ, λ̄` come as adjacent columns
 /// `x, y` of real vectors (`x ± iy`, LAPACK `geev`'s layout).
 pub(crate) fn eigen_unit(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<c64>)> {
+    eigen_unit_real_form(a).map(|(vals, w, _)| (vals, w))
+}
+
+/// The real layout behind [`eigen_unit`]'s vectors: faer's real eigenvector
+/// matrix `u` and, per column `k`, `w_k = scale_k u_k` for a real
+/// eigenvalue, `w_k = scale_k (u_k + i u_{k+1})`,
+/// `w_{k+1} = scale_{k+1} (u_k − i u_{k+1})` (`scale_{k+1} = conj scale_k`)
+/// for a pair starting at `k`; so `W = u M` with `M` block diagonal.
+pub(crate) struct RealForm {
+    /// faer's real eigenvectors (`x, y` of a pair `x ± iy` adjacent).
+    pub u: Mat<f64>,
+    /// Whether column `k` starts a complex pair.
+    pub pair_start: Vec<bool>,
+    /// The normalisation factors `scale_k`.
+    pub scale: Vec<c64>,
+}
+
+/// [`eigen_unit`] with its [`RealForm`].
+pub(crate) fn eigen_unit_real_form(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<c64>, RealForm)> {
     use faer::diag::Diag;
     use faer::dyn_stack::{MemBuffer, MemStack};
     use faer::linalg::evd::{self, ComputeEigenvectors};
@@ -301,6 +320,7 @@ pub(crate) fn eigen_unit(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<c64>)> {
     let (s_re, s_im) = (s_re.column_vector(), s_im.column_vector());
     let mut vals = Vec::with_capacity(r);
     let mut w = Mat::<c64>::zeros(r, r);
+    let mut pair_start = vec![false; r];
     let mut k = 0;
     while k < r {
         if s_im[k] == 0.0 || k + 1 == r {
@@ -312,6 +332,7 @@ pub(crate) fn eigen_unit(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<c64>)> {
         } else {
             vals.push(c64::new(s_re[k], s_im[k]));
             vals.push(c64::new(s_re[k], -s_im[k]));
+            pair_start[k] = true;
             for i in 0..r {
                 w[(i, k)] = c64::new(u[(i, k)], u[(i, k + 1)]);
                 w[(i, k + 1)] = c64::new(u[(i, k)], -u[(i, k + 1)]);
@@ -319,7 +340,7 @@ pub(crate) fn eigen_unit(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<c64>)> {
             k += 2;
         }
     }
-    drop(u);
+    let mut scale = vec![c64::new(1.0, 0.0); r];
     for k in 0..r {
         let mut norm2 = 0.0;
         let mut big = c64::new(0.0, 0.0);
@@ -333,12 +354,21 @@ pub(crate) fn eigen_unit(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<c64>)> {
         let norm = norm2.sqrt();
         if norm > 0.0 && big.norm() > 0.0 {
             let phase = big.conj() / big.norm();
+            scale[k] = phase / norm;
             for i in 0..r {
                 w[(i, k)] = w[(i, k)] * phase / norm;
             }
         }
     }
-    Ok((vals, w))
+    Ok((
+        vals,
+        w,
+        RealForm {
+            u,
+            pair_start,
+            scale,
+        },
+    ))
 }
 
 /// `A W` for real `A` and complex `W`, as two real products.

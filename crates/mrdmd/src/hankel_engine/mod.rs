@@ -61,7 +61,7 @@ use faer::linalg::matmul::triangular::BlockStructure;
 use faer::{c64, Mat, Side};
 use rayon::prelude::*;
 
-use crate::dmd::{eig_ln, eig_pow, eigen_unit};
+use crate::dmd::{eig_ln, eig_pow, eigen_unit_real_form, RealForm};
 use crate::engine::{validate, BinSummary, Decomposition, Request, TimeDelayMrdmd};
 use crate::error::{Error, Result};
 use crate::mrdmd::{array_split, effective_max_level, needed_bins, MrdmdOptions};
@@ -451,8 +451,7 @@ fn well_conditioned_solve(psi: &Mat<c64>, q: &[f64], rows: usize) -> Result<Opti
         c64::new(1.0, 0.0),
         faer::get_global_parallelism(),
     );
-    let cutoff = f64::EPSILON * rows.max(r) as f64;
-    let t = 1e-12f64.max((1e4 * cutoff).powi(2));
+    let t = certificate_threshold(rows, r);
     if !cholesky_certifies(&gram, t) {
         if trace_on() {
             eprintln!("mrdmd trace: r {r}: the Cholesky certificate is inconclusive, eigenvalues of ΨᴴΨ decide");
@@ -485,12 +484,44 @@ fn well_conditioned_solve(psi: &Mat<c64>, q: &[f64], rows: usize) -> Result<Opti
 /// factorisation proves nothing (the caller checks otherwise).
 fn cholesky_certifies(g: &Mat<c64>, t: f64) -> bool {
     let r = g.nrows();
+    let Some(s) = certificate_shift(r, t, |i, j| g[(i, j)].norm(), |j| g[(j, j)].re) else {
+        return false;
+    };
+    let mut shifted = g.clone();
+    for i in 0..r {
+        shifted[(i, i)] -= c64::new(s, 0.0);
+    }
+    shifted.llt(Side::Lower).is_ok()
+}
+
+/// [`cholesky_certifies`] for a real symmetric `G`.
+fn cholesky_certifies_real(g: &Mat<f64>, t: f64) -> bool {
+    let r = g.nrows();
+    let Some(s) = certificate_shift(r, t, |i, j| g[(i, j)].abs(), |j| g[(j, j)]) else {
+        return false;
+    };
+    let mut shifted = g.clone();
+    for i in 0..r {
+        shifted[(i, i)] -= s;
+    }
+    shifted.llt(Side::Lower).is_ok()
+}
+
+/// The shift `s = t h + 4(r+1) ε tr(G)` of [`cholesky_certifies`] from the
+/// magnitudes `abs(i, j)` of the lower triangle (`i ≥ j`) and the diagonal
+/// `diag(j)`; `None` for a zero or non-finite `G`.
+fn certificate_shift(
+    r: usize,
+    t: f64,
+    abs: impl Fn(usize, usize) -> f64,
+    diag: impl Fn(usize) -> f64,
+) -> Option<f64> {
     let mut rows = vec![0.0f64; r];
     let (mut frob2, mut trace) = (0.0f64, 0.0f64);
     for j in 0..r {
-        trace += g[(j, j)].re;
+        trace += diag(j);
         for i in j..r {
-            let a = g[(i, j)].norm();
+            let a = abs(i, j);
             rows[i] += a;
             if i != j {
                 rows[j] += a;
@@ -501,24 +532,97 @@ fn cholesky_certifies(g: &Mat<c64>, t: f64) -> bool {
         }
     }
     let h = rows.iter().copied().fold(0.0, f64::max).min(frob2.sqrt());
-    if !(h > 0.0 && h.is_finite()) {
-        return false;
+    (h > 0.0 && h.is_finite()).then(|| t * h + 4.0 * (r as f64 + 1.0) * f64::EPSILON * trace)
+}
+
+/// The least-squares threshold of [`well_conditioned_solve`]:
+/// `t = max(10⁻¹², (10⁴ ε max(rows, r))²)`.
+fn certificate_threshold(rows: usize, r: usize) -> f64 {
+    let cutoff = f64::EPSILON * rows.max(r) as f64;
+    1e-12f64.max((1e4 * cutoff).powi(2))
+}
+
+/// [`well_conditioned_solve`] for projected modes (`Ψ = W`) in real
+/// arithmetic: `W = u M` ([`RealForm`]) with `M` block diagonal, and
+/// `M = D U` with `D` the real diagonal of `|scale_k|` (`√2 |scale_k|` for
+/// both members of a pair: `[[c, c̄], [ic, −ic̄]] = √2 · unitary · |c|`) and
+/// `U` unitary, so `W` and `u D` have the same singular values. The Cholesky
+/// certificate runs on the real `(uD)ᵀ(uD)` and the solve is a real LU,
+/// `y = M b = D (uD)⁻¹ q`, then `b` block by block: `b_k = y_k / c_k`, or
+/// for a pair `b_k = (y_k − i y_{k+1}) / 2c_k`,
+/// `b_{k+1} = (y_k + i y_{k+1}) / 2c_{k+1}`. A quarter of the complex
+/// path's flops (at `r = 2244`: 2.6 s → 0.5 s). `None` when the real
+/// certificate is inconclusive (the complex path then decides).
+fn real_form_solve(rf: &RealForm, q: &[f64], rows: usize) -> Option<Vec<c64>> {
+    let r = rf.u.ncols();
+    let mut dsc = vec![0.0f64; r];
+    let mut k = 0;
+    while k < r {
+        if rf.pair_start[k] {
+            let v = std::f64::consts::SQRT_2 * rf.scale[k].norm();
+            dsc[k] = v;
+            dsc[k + 1] = v;
+            k += 2;
+        } else {
+            dsc[k] = rf.scale[k].norm();
+            k += 1;
+        }
     }
-    let s = t * h + 4.0 * (r as f64 + 1.0) * f64::EPSILON * trace;
-    let mut shifted = g.clone();
-    for i in 0..r {
-        shifted[(i, i)] -= c64::new(s, 0.0);
+    let ud = Mat::from_fn(r, r, |i, k| rf.u[(i, k)] * dsc[k]);
+    let mut gram = Mat::<f64>::zeros(r, r);
+    faer::linalg::matmul::triangular::matmul(
+        gram.as_mut(),
+        BlockStructure::TriangularLower,
+        faer::Accum::Replace,
+        ud.transpose(),
+        BlockStructure::Rectangular,
+        ud.as_ref(),
+        BlockStructure::Rectangular,
+        1.0,
+        faer::get_global_parallelism(),
+    );
+    if !cholesky_certifies_real(&gram, certificate_threshold(rows, r)) {
+        return None;
     }
-    shifted.llt(Side::Lower).is_ok()
+    drop(gram);
+    let rhs = Mat::<f64>::from_fn(r, 1, |i, _| q[i]);
+    let yd = faer::linalg::solvers::Solve::solve(&ud.partial_piv_lu(), &rhs);
+    let y: Vec<f64> = (0..r).map(|i| dsc[i] * yd[(i, 0)]).collect();
+    let mut b = vec![c64::new(0.0, 0.0); r];
+    let mut k = 0;
+    while k < r {
+        if rf.pair_start[k] {
+            let (yk, yk1) = (y[k], y[k + 1]);
+            b[k] = c64::new(yk, -yk1) / (rf.scale[k] * 2.0);
+            b[k + 1] = c64::new(yk, yk1) / (rf.scale[k + 1] * 2.0);
+            k += 2;
+        } else {
+            b[k] = c64::new(y[k], 0.0) / rf.scale[k];
+            k += 1;
+        }
+    }
+    b.iter()
+        .all(|z| z.re.is_finite() && z.im.is_finite())
+        .then_some(b)
 }
 
 /// Minimum-norm least squares of the bin's modes against `x₀`.
 ///
 /// `sb = BᵀB` (`r × r`; `None` when it is the identity, as for projected
-/// modes), `bx = Bᵀx₀`, modes `Φ = B W`; numpy's cut-off with `rows` the
-/// length of a mode.
-fn amplitudes(sb: Option<&Mat<f64>>, bx: &[f64], w: &Mat<c64>, rows: usize) -> Result<Vec<c64>> {
+/// modes), `bx = Bᵀx₀`, modes `Φ = B W` (`rf`: `W`'s [`RealForm`]);
+/// numpy's cut-off with `rows` the length of a mode.
+fn amplitudes(
+    sb: Option<&Mat<f64>>,
+    bx: &[f64],
+    (w, rf): (&Mat<c64>, Option<&RealForm>),
+    rows: usize,
+) -> Result<Vec<c64>> {
     let r = w.ncols();
+    if let (None, Some(rf)) = (sb, rf) {
+        if let Some(b) = real_form_solve(rf, bx, rows) {
+            return Ok(b);
+        }
+    }
     // BᵀB = I: P = I, μ = 1 without an eigen-decomposition
     let (mu, p): (Vec<f64>, Mat<f64>) = match sb {
         None => (vec![1.0; r], Mat::identity(r, r)),
@@ -850,7 +954,7 @@ fn fit_bin(
         atilde_by_shift(&v, &sigma, &apply(0, 1, &unit_column(nx, nx - 1)))
     };
     trace.mark("XᵀȲ V Σ⁻¹, Ã");
-    let (eigenvalues, w) = eigen_unit(atilde.as_ref())?;
+    let (eigenvalues, w, rf) = eigen_unit_real_form(atilde.as_ref())?;
     trace.mark("eigen-decomposition of Ã");
 
     // 3. amplitudes. Projected: B = X V Σ⁻¹ = U has orthonormal columns (V
@@ -869,7 +973,8 @@ fn fit_bin(
         .collect();
     drop(g);
     trace.mark("products for the amplitudes");
-    let amps = amplitudes(sb.as_ref(), &bx, &w, rows)?;
+    let amps = amplitudes(sb.as_ref(), &bx, (&w, Some(&rf)), rows)?;
+    drop(rf);
     trace.mark("amplitudes");
 
     // 4. slow modes
@@ -1179,6 +1284,59 @@ mod tests {
         assert!(!cholesky_certifies(&bad, t));
     }
 
+    /// The real-arithmetic solve gives the complex LU's amplitudes, its
+    /// layout reproduces `W`, and it declines for a defective matrix.
+    #[test]
+    fn real_form_amplitudes_match_the_complex_path() {
+        for (r, seed) in [(7usize, 4u64), (60, 5), (200, 6)] {
+            let mut g = rnd(seed);
+            let a = Mat::<f64>::from_fn(r, r, |_, _| g());
+            let (vals, w, rf) = eigen_unit_real_form(a.as_ref()).unwrap();
+            assert!(rf.pair_start.iter().any(|&p| p), "r {r}: no complex pair");
+            for k in 0..r {
+                let first = k > 0 && rf.pair_start[k - 1];
+                for i in 0..r {
+                    let want = if rf.pair_start[k] {
+                        c64::new(rf.u[(i, k)], rf.u[(i, k + 1)])
+                    } else if first {
+                        c64::new(rf.u[(i, k - 1)], -rf.u[(i, k)])
+                    } else {
+                        c64::new(rf.u[(i, k)], 0.0)
+                    } * rf.scale[k];
+                    assert!((w[(i, k)] - want).norm() < 1e-14, "r {r} ({i}, {k})");
+                }
+                if first {
+                    assert!((rf.scale[k] - rf.scale[k - 1].conj()).norm() < 1e-15);
+                    assert!((vals[k] - vals[k - 1].conj()).norm() == 0.0);
+                }
+            }
+            let bx: Vec<f64> = (0..r).map(|_| g()).collect();
+            let real = real_form_solve(&rf, &bx, 1000).expect("certified");
+            let complex = well_conditioned_solve(&w, &bx, 1000).unwrap().unwrap();
+            let num: f64 = real
+                .iter()
+                .zip(&complex)
+                .map(|(a, b)| (a - b).norm_sqr())
+                .sum();
+            let den: f64 = complex.iter().map(|b| b.norm_sqr()).sum();
+            assert!(
+                (num / den).sqrt() < 1e-11,
+                "r {r}: {:e}",
+                (num / den).sqrt()
+            );
+        }
+        // a Jordan block: parallel eigenvectors, nothing certified
+        let mut a = Mat::<f64>::identity(6, 6);
+        for i in 0..5 {
+            a[(i, i + 1)] = 1.0;
+        }
+        let (_, w, rf) = eigen_unit_real_form(a.as_ref()).unwrap();
+        let q = vec![1.0; 6];
+        assert!(real_form_solve(&rf, &q, 1000).is_none());
+        let b = amplitudes(None, &q, (&w, Some(&rf)), 1000).unwrap();
+        assert!(b.iter().all(|z| z.re.is_finite() && z.im.is_finite()));
+    }
+
     /// The LU shortcut gives the SVD path's amplitudes when `W` is well
     /// conditioned, and declines when a singular value is near the cut-off.
     #[test]
@@ -1187,7 +1345,7 @@ mod tests {
             let mut g = rnd(seed);
             let w = Mat::<c64>::from_fn(r, r, |_, _| c64::new(g(), g()));
             let bx: Vec<f64> = (0..r).map(|_| g()).collect();
-            let fast = amplitudes(None, &bx, &w, 1000).unwrap();
+            let fast = amplitudes(None, &bx, (&w, None), 1000).unwrap();
             assert!(well_conditioned_solve(&w, &bx, 1000).unwrap().is_some());
             // the minimum-norm least-squares solution by the SVD
             let svd = w.thin_svd().unwrap();
@@ -1230,7 +1388,7 @@ mod tests {
         let w: Mat<c64> = &u * &v;
         let q: Vec<f64> = (0..r).map(|_| g()).collect();
         assert!(well_conditioned_solve(&w, &q, 1000).unwrap().is_none());
-        let a = amplitudes(None, &q, &w, 1000).unwrap();
+        let a = amplitudes(None, &q, (&w, None), 1000).unwrap();
         assert!(a.iter().all(|z| z.re.is_finite() && z.im.is_finite()));
     }
 }
