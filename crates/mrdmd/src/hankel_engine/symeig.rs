@@ -694,6 +694,51 @@ mod tests {
         assert_eq!(pwk_eigenvalues(&[], &[]), Some(vec![]));
     }
 
+    /// Where MRRR declines (a glued copy: every eigenvalue exactly double),
+    /// inverse iteration (few vectors) and the last merge (many) give
+    /// orthonormal eigenvectors.
+    #[test]
+    fn declined_mrrr_falls_back() {
+        let mut g = xorshift(77);
+        let half: Vec<f64> = (0..150)
+            .map(|i| 2.0 + g() + 10f64.powf(-(i as f64) / 30.0))
+            .collect();
+        let off: Vec<f64> = (0..149).map(|_| 0.1 + 0.5 * g()).collect();
+        let mut d = half.clone();
+        d.extend_from_slice(&half);
+        let mut e = off.clone();
+        e.push(0.0);
+        e.extend_from_slice(&off);
+        let n = d.len();
+        let mut vals = pwk_eigenvalues(&d, &e).unwrap();
+        vals.sort_by(|x, y| y.total_cmp(x));
+        e.push(0.0);
+        for r in [20usize, 100] {
+            assert!(n >= MRRR_MIN);
+            assert!(mrrr::top_vectors(&d, &e[..n - 1], &vals, r).is_none());
+            let z = top_tridiagonal_vectors(&d, &e, &vals, r).unwrap();
+            let ztz = z.transpose() * &z;
+            for k in 0..r {
+                for j in 0..r {
+                    let want = if j == k { 1.0 } else { 0.0 };
+                    assert!((ztz[(j, k)] - want).abs() < 1e-12, "r {r}: ({j}, {k})");
+                }
+                let mut res2 = 0.0;
+                for i in 0..n {
+                    let mut t = (d[i] - vals[k]) * z[(i, k)];
+                    if i > 0 {
+                        t += e[i - 1] * z[(i - 1, k)];
+                    }
+                    if i + 1 < n {
+                        t += e[i] * z[(i + 1, k)];
+                    }
+                    res2 += t * t;
+                }
+                assert!(res2.sqrt() < 1e-12, "r {r}: residual {k}");
+            }
+        }
+    }
+
     #[test]
     fn matches_faer_full_eigen() {
         // the last two take the two-stage path (n ≥ TWO_STAGE_MIN), with inverse
