@@ -13,7 +13,7 @@
 //!   only to `ε‖T‖`, loses orthogonality.
 //! - **Eigenvalues** of a representation to relative accuracy `4ε` by
 //!   bisection on the signs of the pivots of the stationary qd transform
-//!   `L D Lᵀ − x I = L₊ D₊ L₊ᵀ` (`dlaneg`), four shifts per pass.
+//!   `L D Lᵀ − x I = L₊ D₊ L₊ᵀ` (`dlaneg`), eight shifts per pass.
 //! - **Singletons** (`relgap(λ) = min |λ − μ| / |λ| ≥` [`GAP_TOL`] among the
 //!   other eigenvalues): the vector from the twisted factorisation
 //!   `L D Lᵀ − λ I = N_k Δ_k N_kᵀ` at the twist `k = argmin |γ_k|`
@@ -100,20 +100,24 @@ impl Rep {
     }
 }
 
-/// Number of eigenvalues of `L D Lᵀ` below each of four shifts (`dlaneg`:
+/// Shifts per bisection pass: independent recurrences whose divisions
+/// overlap in the pipeline (each lane's chain is latency-bound).
+const LANES: usize = 8;
+
+/// Number of eigenvalues of `L D Lᵀ` below each of [`LANES`] shifts (`dlaneg`:
 /// signs of the stationary qd pivots; a zero pivot counts as negative and is
 /// replaced by `−pivmin`).
 #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
-fn negcount4(d: &[f64], lld: &[f64], x: [f64; 4], pivmin: f64) -> [usize; 4] {
+fn negcount(d: &[f64], lld: &[f64], x: [f64; LANES], pivmin: f64) -> [usize; LANES] {
     let n = d.len();
-    let mut s = [0.0f64; 4];
-    let mut cnt = [0u64; 4];
-    for l in 0..4 {
+    let mut s = [0.0f64; LANES];
+    let mut cnt = [0u64; LANES];
+    for l in 0..LANES {
         s[l] = -x[l];
     }
     for i in 0..n - 1 {
-        let mut dp = [0.0f64; 4];
-        for l in 0..4 {
+        let mut dp = [0.0f64; LANES];
+        for l in 0..LANES {
             dp[l] = d[i] + s[l];
             let neg = dp[l] < 0.0 || dp[l].abs() < pivmin;
             cnt[l] += neg as u64;
@@ -123,8 +127,8 @@ fn negcount4(d: &[f64], lld: &[f64], x: [f64; 4], pivmin: f64) -> [usize; 4] {
             s[l] = lld[i] * s[l] / dp[l] - x[l];
         }
     }
-    let mut out = [0usize; 4];
-    for l in 0..4 {
+    let mut out = [0usize; LANES];
+    for l in 0..LANES {
         let dp = d[n - 1] + s[l];
         out[l] = cnt[l] as usize + (dp < 0.0 || dp.abs() < pivmin) as usize;
     }
@@ -141,18 +145,18 @@ struct Eig {
 }
 
 /// Refines the eigenvalues `guess` (index, approximate value, error bound)
-/// of `rep` by bisection to relative accuracy `4ε`, four at a time. `None`
+/// of `rep` by bisection to relative accuracy `4ε`, [`LANES`] at a time. `None`
 /// when a bracket cannot be found.
 fn bisect(rep: &Rep, guess: &[Eig], pivmin: f64) -> Option<Vec<Eig>> {
     let rtol = 4.0 * f64::EPSILON;
     let mut out = Vec::with_capacity(guess.len());
-    for chunk in guess.chunks(4) {
+    for chunk in guess.chunks(LANES) {
         let m = chunk.len();
-        let mut lo = [0.0f64; 4];
-        let mut hi = [0.0f64; 4];
-        let mut idx = [0usize; 4];
-        let mut w = [0.0f64; 4];
-        for l in 0..4 {
+        let mut lo = [0.0f64; LANES];
+        let mut hi = [0.0f64; LANES];
+        let mut idx = [0usize; LANES];
+        let mut w = [0.0f64; LANES];
+        for l in 0..LANES {
             let g = chunk[l.min(m - 1)];
             idx[l] = g.index;
             w[l] = g.err.max(f64::EPSILON * g.value.abs()).max(pivmin);
@@ -162,10 +166,10 @@ fn bisect(rep: &Rep, guess: &[Eig], pivmin: f64) -> Option<Vec<Eig>> {
         // brackets: count(lo) ≤ index < count(hi)
         let mut tries = 0;
         loop {
-            let cl = negcount4(&rep.d, &rep.lld, lo, pivmin);
-            let ch = negcount4(&rep.d, &rep.lld, hi, pivmin);
+            let cl = negcount(&rep.d, &rep.lld, lo, pivmin);
+            let ch = negcount(&rep.d, &rep.lld, hi, pivmin);
             let mut ok = true;
-            for l in 0..4 {
+            for l in 0..LANES {
                 if cl[l] > idx[l] {
                     w[l] *= 4.0;
                     lo[l] -= w[l];
@@ -187,8 +191,8 @@ fn bisect(rep: &Rep, guess: &[Eig], pivmin: f64) -> Option<Vec<Eig>> {
         }
         for _ in 0..128 {
             let mut done = true;
-            let mut mid = [0.0f64; 4];
-            for l in 0..4 {
+            let mut mid = [0.0f64; LANES];
+            for l in 0..LANES {
                 mid[l] = 0.5 * (lo[l] + hi[l]);
                 if hi[l] - lo[l] > rtol * lo[l].abs().max(hi[l].abs()) + pivmin {
                     done = false;
@@ -197,8 +201,8 @@ fn bisect(rep: &Rep, guess: &[Eig], pivmin: f64) -> Option<Vec<Eig>> {
             if done {
                 break;
             }
-            let c = negcount4(&rep.d, &rep.lld, mid, pivmin);
-            for l in 0..4 {
+            let c = negcount(&rep.d, &rep.lld, mid, pivmin);
+            for l in 0..LANES {
                 if c[l] > idx[l] {
                     hi[l] = mid[l];
                 } else {
@@ -230,23 +234,25 @@ fn twisted_vector(rep: &Rep, e: Eig, pivmin: f64) -> Vec<f64> {
     let mut z = vec![0.0; n];
     let fix = |v: f64| if v.abs() < pivmin { -pivmin } else { v };
     for _ in 0..4 {
-        // stationary: L D Lᵀ − λ = L₊ D₊ L₊ᵀ, s_i = D₊ᵢ − D_i
-        let mut si = -lam;
-        for i in 0..n - 1 {
-            s[i] = si;
-            let dp = fix(rep.d[i] + si);
-            lp[i] = rep.ld[i] / dp;
-            si = lp[i] * rep.l[i] * si - lam;
-        }
-        s[n - 1] = si;
+        // stationary: L D Lᵀ − λ = L₊ D₊ L₊ᵀ, s_i = D₊ᵢ − D_i (down), and
         // progressive: L D Lᵀ − λ = U₋ D₋ U₋ᵀ, p_i = D₋ᵢ − D_{i−1} L²_{i−1}
-        p[n - 1] = rep.d[n - 1] - lam;
-        for i in (0..n - 1).rev() {
-            let dm = fix(rep.lld[i] + p[i + 1]);
+        // (up), in one loop: two independent division chains overlap
+        let mut si = -lam;
+        let mut pi = rep.d[n - 1] - lam;
+        p[n - 1] = pi;
+        for j in 0..n - 1 {
+            s[j] = si;
+            let dp = fix(rep.d[j] + si);
+            lp[j] = rep.ld[j] / dp;
+            si = lp[j] * rep.l[j] * si - lam;
+            let i = n - 2 - j;
+            let dm = fix(rep.lld[i] + pi);
             let t = rep.d[i] / dm;
             um[i] = rep.l[i] * t;
-            p[i] = p[i + 1] * t - lam;
+            pi = pi * t - lam;
+            p[i] = pi;
         }
+        s[n - 1] = si;
         // γ_k = s_k + p_k + λ
         let mut k = 0;
         let mut gmin = f64::INFINITY;

@@ -4,12 +4,13 @@
 //! `G = Q T Qᵀ` by the two-stage tridiagonalisation of [`two_stage`] from
 //! [`TWO_STAGE_MIN`] rows up, faer's one-stage Householder reduction below
 //! (the `O(n³)` step; README "Engine" for its cost), all eigenvalues of `T` by the implicit QR
-//! algorithm (`O(n²)`), then for the top `r`: inverse iteration on `T`
-//! (LAPACK `dstein`'s scheme: pivoted LU of `T − λI`, re-orthogonalisation
-//! inside clusters `|λ_i − λ_j| ≤ 10⁻³‖T‖`), or, when `r` is a large
-//! fraction of `n`, divide and conquer whose last merge forms only the `r`
-//! wanted vectors ([`last_merge`]); finally `V = Q Z` for the `r` columns
-//! only (`2n²r` flops).
+//! algorithm (`O(n²)`), then for the top `r`: MRRR ([`mrrr`], `O(n)` per
+//! vector) from [`MRRR_MIN`] rows up; where it declines, and below, inverse
+//! iteration on `T` (LAPACK `dstein`'s scheme: pivoted LU of `T − λI`,
+//! re-orthogonalisation inside clusters `|λ_i − λ_j| ≤ 10⁻³‖T‖`), or, when
+//! `r` is a large fraction of `n`, divide and conquer whose last merge forms
+//! only the `r` wanted vectors ([`last_merge`]); finally `V = Q Z` for the
+//! `r` columns only (`2n²r` flops).
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::evd::tridiag;
