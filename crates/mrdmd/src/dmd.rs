@@ -262,6 +262,44 @@ impl Dmd {
 /// 0.39 vs 0.43 s, `n = 1200` 2.34 vs 1.98 s).
 const EIGEN_PARALLEL_MIN: usize = 1000;
 
+/// faer's eigen-decomposition parameters with more shifts per QR sweep for
+/// orders 2000–2999 (96 shifts, a 144-wide deflation window, where faer and
+/// LAPACK's `iparmq` take 64 and 96). Measured on the `Ã` of the simulator's
+/// paper-scale signals (two threads): `r = 2244` 11.0 → 10.4 s, `r = 2997`
+/// 25.5 → 23.7 s; 160 or more shifts were slower again. Other orders keep
+/// the `iparmq` table, repeated here because the matrix sizes the QR
+/// algorithm asks about include its own deflation windows.
+fn schur_tuning() -> faer::linalg::evd::EvdParams {
+    extern "C" fn shifts(n: usize, _active: usize) -> usize {
+        match n {
+            0..30 => 2,
+            30..60 => 4,
+            60..150 => 12,
+            150..590 => 32,
+            2000..3000 => 96,
+            590..3000 => 64,
+            3000..6000 => 128,
+            _ => 256,
+        }
+    }
+    extern "C" fn window(n: usize, _active: usize) -> usize {
+        match n {
+            0..30 => 2,
+            30..60 => 4,
+            60..150 => 10,
+            150..590 => (n as f64 / (n as f64).log2()) as usize,
+            2000..3000 => 144,
+            590..3000 => 96,
+            3000..6000 => 192,
+            _ => 384,
+        }
+    }
+    let mut p = <faer::linalg::evd::EvdParams as faer::Auto<f64>>::auto();
+    p.schur.recommended_shift_count = shifts;
+    p.schur.recommended_deflation_window = window;
+    p
+}
+
 /// Eigen-decomposition of a real square matrix with unit-norm eigenvectors
 /// whose largest-magnitude entry is real and positive (LAPACK `geev`'s
 /// normalisation, as numpy returns them up to sign). faer's real
@@ -298,12 +336,13 @@ pub(crate) fn eigen_unit_real_form(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<
     };
     let mut u = Mat::<f64>::zeros(r, r);
     let (mut s_re, mut s_im) = (Diag::<f64>::zeros(r), Diag::<f64>::zeros(r));
+    let params: faer::Spec<evd::EvdParams, f64> = schur_tuning().into();
     let mut buf = MemBuffer::new(evd::evd_scratch::<f64>(
         r,
         ComputeEigenvectors::No,
         ComputeEigenvectors::Yes,
         par,
-        Default::default(),
+        params,
     ));
     evd::evd_real(
         a,
@@ -313,7 +352,7 @@ pub(crate) fn eigen_unit_real_form(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<
         Some(u.as_mut()),
         par,
         MemStack::new(&mut buf),
-        Default::default(),
+        params,
     )
     .map_err(|_| Error::NoConvergence("the eigen-decomposition"))?;
     drop(buf);
@@ -428,7 +467,7 @@ mod tests {
     /// the eigenvalues of faer's complex-output decomposition.
     #[test]
     fn eigen_unit_pairs_and_normalisation() {
-        for &n in &[1usize, 2, 7, 60, EIGEN_PARALLEL_MIN] {
+        for &n in &[1usize, 2, 7, 60, EIGEN_PARALLEL_MIN, 2100] {
             let mut state = 0x2545_F491_4F6C_DD1Du64 ^ n as u64;
             let a = Mat::<f64>::from_fn(n, n, |_, _| {
                 state ^= state << 13;
