@@ -258,17 +258,7 @@ fn lanczos_nodes(
         beta.push(b);
         qv = w * faer::Scale(1.0 / b);
     }
-    let t = Mat::from_fn(m, m, |i, j| {
-        if i == j {
-            alpha[i]
-        } else if i == j + 1 {
-            beta[j]
-        } else if j == i + 1 {
-            beta[i]
-        } else {
-            0.0
-        }
-    });
+    let t = super::symeig::dense_tridiagonal(&alpha, &beta);
     let evd = t
         .self_adjoint_eigen(Side::Lower)
         .map_err(|_| Error::NoConvergence("the Lanczos tridiagonal eigen-decomposition"))?;

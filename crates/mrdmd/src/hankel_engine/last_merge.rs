@@ -461,18 +461,7 @@ mod tests {
     use faer::Side;
 
     fn faer_full(d: &[f64], e: &[f64]) -> Result<(Vec<f64>, Mat<f64>)> {
-        let n = d.len();
-        let t = Mat::<f64>::from_fn(n, n, |i, j| {
-            if i == j {
-                d[i]
-            } else if i == j + 1 {
-                e[j]
-            } else if j == i + 1 {
-                e[i]
-            } else {
-                0.0
-            }
-        });
+        let t = super::super::symeig::dense_tridiagonal(d, e);
         let evd = t.self_adjoint_eigen(Side::Lower).unwrap();
         Ok((
             evd.S().column_vector().iter().copied().collect(),

@@ -446,17 +446,7 @@ pub(crate) fn top_vectors(d: &[f64], e: &[f64], vals_desc: &[f64], r: usize) -> 
         return None;
     }
     let eps = f64::EPSILON;
-    let mut tnorm = 0.0f64;
-    for i in 0..n {
-        let mut s = d[i].abs();
-        if i > 0 {
-            s += e[i - 1].abs();
-        }
-        if i + 1 < n {
-            s += e[i].abs();
-        }
-        tnorm = tnorm.max(s);
-    }
+    let tnorm = super::symeig::tridiagonal_norm(d, e);
     if tnorm == 0.0 {
         return None;
     }
@@ -523,18 +513,8 @@ pub(crate) fn top_vectors(d: &[f64], e: &[f64], vals_desc: &[f64], r: usize) -> 
     let res_tol = 1e3 * eps * tnorm;
     let lam: Vec<f64> = refined.iter().rev().map(|x| x.value + sigma).collect();
     let ok = wanted.par_iter().enumerate().all(|(k, (_, z))| {
-        let mut res2 = 0.0;
-        for i in 0..n {
-            let mut t = (d[i] - lam[k]) * z[i];
-            if i > 0 {
-                t += e[i - 1] * z[i - 1];
-            }
-            if i + 1 < n {
-                t += e[i] * z[i + 1];
-            }
-            res2 += t * t;
-        }
-        if res2.sqrt() > res_tol || !res2.is_finite() {
+        let res = super::symeig::tridiagonal_residual(d, e, lam[k], z);
+        if !(res <= res_tol) {
             return false;
         }
         (k + 1..(k + 1 + CHECK_NEIGHBOURS).min(r))
@@ -552,7 +532,9 @@ pub(crate) fn top_vectors(d: &[f64], e: &[f64], vals_desc: &[f64], r: usize) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hankel_engine::symeig::pwk_eigenvalues;
+    use crate::hankel_engine::symeig::{
+        dense_tridiagonal, pwk_eigenvalues, tridiagonal_norm, tridiagonal_residual,
+    };
 
     fn xorshift(seed: u64) -> impl FnMut() -> f64 {
         let mut s = seed | 1;
@@ -591,22 +573,11 @@ mod tests {
 
     /// Largest `‖Tz − λz‖ / ‖T‖` over the columns and `|ZᵀZ − I|`.
     fn quality(d: &[f64], e: &[f64], vals: &[f64], z: &Mat<f64>) -> (f64, f64) {
-        let n = d.len();
-        let tnorm = d.iter().chain(e).fold(0.0f64, |m, v| m.max(v.abs())) * 3.0;
+        let tnorm = tridiagonal_norm(d, e);
         let mut res = 0.0f64;
         for k in 0..z.ncols() {
-            let mut r2 = 0.0;
-            for i in 0..n {
-                let mut t = (d[i] - vals[k]) * z[(i, k)];
-                if i > 0 {
-                    t += e[i - 1] * z[(i - 1, k)];
-                }
-                if i + 1 < n {
-                    t += e[i] * z[(i + 1, k)];
-                }
-                r2 += t * t;
-            }
-            res = res.max(r2.sqrt() / tnorm);
+            let zk = z.col(k).try_as_col_major().unwrap().as_slice();
+            res = res.max(tridiagonal_residual(d, e, vals[k], zk) / tnorm);
         }
         let g = z.transpose() * z;
         let mut orth = 0.0f64;
@@ -639,17 +610,7 @@ mod tests {
         let (d, e) = graded(n, 8.0, 7);
         let vals = sorted_desc(&d, &e);
         let z = top_vectors(&d, &e, &vals, n).expect("declined");
-        let t = Mat::from_fn(n, n, |i, j| {
-            if i == j {
-                d[i]
-            } else if i == j + 1 {
-                e[j]
-            } else if j == i + 1 {
-                e[i]
-            } else {
-                0.0
-            }
-        });
+        let t = dense_tridiagonal(&d, &e);
         let evd = t.self_adjoint_eigen(faer::Side::Lower).unwrap();
         let u = evd.U();
         // faer ascending; ours descending: the top half, whose absolute gaps

@@ -387,6 +387,52 @@ fn tridiagonal_evd_scratch(n: usize) -> StackReq {
     ])
 }
 
+/// `‖T‖_∞ = max_i (|e_{i−1}| + |d_i| + |e_i|)` of the tridiagonal `(d, e)`
+/// (`e.len() + 1 == d.len()`).
+pub(crate) fn tridiagonal_norm(d: &[f64], e: &[f64]) -> f64 {
+    let n = d.len();
+    (0..n)
+        .map(|i| {
+            let below = if i > 0 { e[i - 1].abs() } else { 0.0 };
+            let above = if i + 1 < n { e[i].abs() } else { 0.0 };
+            below + d[i].abs() + above
+        })
+        .fold(0.0, f64::max)
+}
+
+/// `‖T z − λ z‖₂` for the tridiagonal `(d, e)` (`e.len() + 1 == d.len()`).
+pub(crate) fn tridiagonal_residual(d: &[f64], e: &[f64], lambda: f64, z: &[f64]) -> f64 {
+    let n = d.len();
+    let mut res2 = 0.0;
+    for i in 0..n {
+        let mut t = (d[i] - lambda) * z[i];
+        if i > 0 {
+            t += e[i - 1] * z[i - 1];
+        }
+        if i + 1 < n {
+            t += e[i] * z[i + 1];
+        }
+        res2 += t * t;
+    }
+    res2.sqrt()
+}
+
+/// The tridiagonal `(d, e)` (`e.len() + 1 == d.len()`) as a dense matrix.
+pub(crate) fn dense_tridiagonal(d: &[f64], e: &[f64]) -> Mat<f64> {
+    let n = d.len();
+    Mat::from_fn(n, n, |i, j| {
+        if i == j {
+            d[i]
+        } else if i == j + 1 {
+            e[j]
+        } else if j == i + 1 {
+            e[i]
+        } else {
+            0.0
+        }
+    })
+}
+
 /// Inverse iteration on the tridiagonal `(d, e)` (`e.len() == n − 1`) for the
 /// eigenvalues `lambdas` (non-increasing): unit eigenvectors as columns.
 /// `on_vector(k, z_k)` is called as each vector is finished.
@@ -399,17 +445,7 @@ pub(crate) fn inverse_iteration(
 ) -> Mat<f64> {
     let n = d.len();
     let r = lambdas.len();
-    let mut tnorm = 0.0f64;
-    for i in 0..n {
-        let mut s = d[i].abs();
-        if i > 0 {
-            s += e[i - 1].abs();
-        }
-        if i + 1 < n {
-            s += e[i].abs();
-        }
-        tnorm = tnorm.max(s);
-    }
+    let tnorm = tridiagonal_norm(d, e);
     let eps = f64::EPSILON;
     let ortol = 1e-3 * tnorm;
     let pertol = 10.0 * eps * tnorm;
@@ -724,18 +760,9 @@ mod tests {
                     let want = if j == k { 1.0 } else { 0.0 };
                     assert!((ztz[(j, k)] - want).abs() < 1e-12, "r {r}: ({j}, {k})");
                 }
-                let mut res2 = 0.0;
-                for i in 0..n {
-                    let mut t = (d[i] - vals[k]) * z[(i, k)];
-                    if i > 0 {
-                        t += e[i - 1] * z[(i - 1, k)];
-                    }
-                    if i + 1 < n {
-                        t += e[i] * z[(i + 1, k)];
-                    }
-                    res2 += t * t;
-                }
-                assert!(res2.sqrt() < 1e-12, "r {r}: residual {k}");
+                let zk = z.col(k).try_as_col_major().unwrap().as_slice();
+                let res = tridiagonal_residual(&d, &e[..n - 1], vals[k], zk);
+                assert!(res < 1e-12, "r {r}: residual {k} {res:e}");
             }
         }
     }

@@ -1461,18 +1461,7 @@ mod tests {
 
     /// `T` as a dense matrix.
     fn dense_t(ts: &TwoStage) -> Mat<f64> {
-        let n = ts.diag.len();
-        Mat::from_fn(n, n, |i, j| {
-            if i == j {
-                ts.diag[i]
-            } else if i == j + 1 {
-                ts.off[j]
-            } else if j == i + 1 {
-                ts.off[i]
-            } else {
-                0.0
-            }
-        })
+        super::super::symeig::dense_tridiagonal(&ts.diag, &ts.off)
     }
 
     fn max_abs(m: &Mat<f64>) -> f64 {
