@@ -651,6 +651,43 @@ mod tests {
     }
 
     #[test]
+    fn nearly_split_and_uniform_spectra_are_resolved_or_declined() {
+        // off-diagonals down to 1e-200 (blocks that almost decouple), a
+        // 1-2-1 matrix (eigenvalues 2 − 2cos(kπ/(n+1)), dense near both
+        // ends) and random entries with an indefinite spectrum
+        let n = 300;
+        let mut u = xorshift(11);
+        let (gd, ge) = graded(n, 6.0, 5);
+        let tiny: Vec<f64> = ge
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| if i % 37 == 36 { x * 1e-200 } else { x })
+            .collect();
+        let cases: Vec<(Vec<f64>, Vec<f64>)> = vec![
+            (gd.clone(), tiny),
+            (vec![2.0; n], vec![-1.0; n - 1]),
+            (
+                (0..n).map(|_| u() - 0.5).collect(),
+                (0..n - 1).map(|_| u() - 0.5).collect(),
+            ),
+        ];
+        let mut resolved = 0;
+        for (c, (d, e)) in cases.iter().enumerate() {
+            let vals = sorted_desc(d, e);
+            for r in [10usize, n / 2, n] {
+                if let Some(z) = top_vectors(d, e, &vals, r) {
+                    let (res, orth) = quality(d, e, &vals, &z);
+                    assert!(res <= 1e-13, "case {c} r {r}: residual {res:e}");
+                    assert!(orth <= 1e-10, "case {c} r {r}: orthogonality {orth:e}");
+                    resolved += 1;
+                }
+            }
+        }
+        // none of these needs the fallback (all nine resolved when written)
+        assert_eq!(resolved, 9, "MRRR declined {} of 9", 9 - resolved);
+    }
+
+    #[test]
     fn exact_double_eigenvalues_are_declined() {
         let (gd, ge) = graded(150, 3.0, 3);
         let mut d = gd.clone();
