@@ -1284,6 +1284,13 @@ mod tests {
         assert!(!cholesky_certifies(&bad, t));
     }
 
+    /// `‖a − b‖ / ‖b‖`.
+    fn rel_diff(a: &[c64], b: &[c64]) -> f64 {
+        let num: f64 = a.iter().zip(b).map(|(x, y)| (x - y).norm_sqr()).sum();
+        let den: f64 = b.iter().map(|y| y.norm_sqr()).sum();
+        (num / den).sqrt()
+    }
+
     /// The real-arithmetic solve gives the complex LU's amplitudes, its
     /// layout reproduces `W`, and it declines for a defective matrix.
     #[test]
@@ -1313,17 +1320,8 @@ mod tests {
             let bx: Vec<f64> = (0..r).map(|_| g()).collect();
             let real = real_form_solve(&rf, &bx, 1000).expect("certified");
             let complex = well_conditioned_solve(&w, &bx, 1000).unwrap().unwrap();
-            let num: f64 = real
-                .iter()
-                .zip(&complex)
-                .map(|(a, b)| (a - b).norm_sqr())
-                .sum();
-            let den: f64 = complex.iter().map(|b| b.norm_sqr()).sum();
-            assert!(
-                (num / den).sqrt() < 1e-11,
-                "r {r}: {:e}",
-                (num / den).sqrt()
-            );
+            let diff = rel_diff(&real, &complex);
+            assert!(diff < 1e-11, "r {r}: {diff:e}");
         }
         // a Jordan block: parallel eigenvectors, nothing certified
         let mut a = Mat::<f64>::identity(6, 6);
@@ -1360,17 +1358,8 @@ mod tests {
                         .sum()
                 })
                 .collect();
-            let num: f64 = fast
-                .iter()
-                .zip(&slow)
-                .map(|(a, b)| (a - b).norm_sqr())
-                .sum();
-            let den: f64 = slow.iter().map(|b| b.norm_sqr()).sum();
-            assert!(
-                (num / den).sqrt() < 1e-10,
-                "r {r}: {:e}",
-                (num / den).sqrt()
-            );
+            let diff = rel_diff(&fast, &slow);
+            assert!(diff < 1e-10, "r {r}: {diff:e}");
             // W Φ-solve residual: W c = bx
             for i in 0..r {
                 let mut acc = c64::new(0.0, 0.0);

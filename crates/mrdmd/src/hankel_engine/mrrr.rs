@@ -565,6 +565,13 @@ mod tests {
         (d, e)
     }
 
+    /// `diag(T, T)` (every eigenvalue of `T` twice).
+    fn glued(d: &[f64], e: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let dd = [d, d].concat();
+        let de = [e, &[0.0], e].concat();
+        (dd, de)
+    }
+
     fn sorted_desc(d: &[f64], e: &[f64]) -> Vec<f64> {
         let mut v = pwk_eigenvalues(d, e).unwrap();
         v.sort_by(|x, y| y.total_cmp(x));
@@ -634,11 +641,7 @@ mod tests {
             .collect();
         let we = vec![1.0; 2 * m];
         let (gd, ge) = graded(150, 3.0, 3);
-        let mut dd = gd.clone();
-        dd.extend_from_slice(&gd);
-        let mut de = ge.clone();
-        de.push(0.0);
-        de.extend_from_slice(&ge);
+        let (dd, de) = glued(&gd, &ge);
         for (d, e) in [(wd, we), (dd, de)] {
             let vals = sorted_desc(&d, &e);
             let r = d.len() / 2;
@@ -690,11 +693,7 @@ mod tests {
     #[test]
     fn exact_double_eigenvalues_are_declined() {
         let (gd, ge) = graded(150, 3.0, 3);
-        let mut d = gd.clone();
-        d.extend_from_slice(&gd);
-        let mut e = ge.clone();
-        e.push(0.0);
-        e.extend_from_slice(&ge);
+        let (d, e) = glued(&gd, &ge);
         let vals = sorted_desc(&d, &e);
         assert!(top_vectors(&d, &e, &vals, 20).is_none());
     }

@@ -136,15 +136,14 @@ fn top_tridiagonal_vectors(d: &[f64], e: &[f64], vals: &[f64], r: usize) -> Resu
     }
     if n >= MRRR_MIN {
         let t = std::time::Instant::now();
-        let z = mrrr::top_vectors(d, &e[..n - 1], vals, r);
-        if z.is_none() && super::trace_on() {
+        if let Some(z) = mrrr::top_vectors(d, &e[..n - 1], vals, r) {
+            return Ok(z);
+        }
+        if super::trace_on() {
             eprintln!(
                 "mrdmd trace: MRRR n {n} r {r}: declined after {:.2} s",
                 t.elapsed().as_secs_f64()
             );
-        }
-        if let Some(z) = z {
-            return Ok(z);
         }
     }
     let lambdas = &vals[..r];
