@@ -196,6 +196,51 @@ fn r0_matches_dense_for_every_rank_rule_and_mode() {
     }
 }
 
+/// Low-noise signals (noise 1e-4 and 1e-6 of a unit signal): the Gram's
+/// rounding `ε (σ_1/σ_r)²` exceeds the 1e-6 bound here (before the explicit
+/// fallback, 18 of these 33 comparisons failed, by up to 3.3), so the bins
+/// whose rank or slow modes the Gram cannot resolve must be refitted from
+/// their explicit data. Not compared: the full rank at noise 1e-6, where a
+/// 1e-15 relative perturbation of the input moves the dense engine's own
+/// `r_0` by 1.9e-7 (the noise-level modes are retained and some are slow),
+/// and noise ≤ 1e-8 or none, where it moves it by 1e-6 to 1 (no engine can
+/// agree with another there; README, Accuracy).
+#[test]
+fn low_noise_signals_match_dense() {
+    let ranks = [
+        Rank::OptimalHardThreshold,
+        Rank::Energy(0.99),
+        Rank::Energy(0.999999),
+        Rank::Fixed(8),
+        Rank::Fixed(40),
+        Rank::Full,
+    ];
+    for kind in 0..3u64 {
+        for noise in [1e-4, 1e-6] {
+            let mut rng = Rng(7 + kind);
+            let y: Vec<f64> = (0..900)
+                .map(|i| {
+                    let t = i as f64;
+                    let base = match kind {
+                        0 => (0.031 * t).cos() + 0.5 * (0.11 * t + 0.3).sin(),
+                        1 => (0.031 * t).cos() * (-t / 3000.0).exp() + 0.2 + 0.001 * t,
+                        _ => (0.01 * t + 2.0e-5 * t * t).sin(),
+                    };
+                    base + noise * rng.normal()
+                })
+                .collect();
+            for rank in ranks {
+                if rank == Rank::Full && noise < 1e-5 {
+                    continue;
+                }
+                let opts = options(rank, ModeKind::Projected, 4);
+                let what = format!("low noise {noise:e} kind {kind} {rank:?} L=4");
+                compare(&y, 600, &opts, &Request::default(), &what);
+            }
+        }
+    }
+}
+
 #[test]
 fn r0_matches_dense_at_the_small_benchmark_size() {
     // 3000 samples, d = 2000 (the benchmark's small size)

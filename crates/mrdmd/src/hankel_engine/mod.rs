@@ -36,14 +36,15 @@
 //! `XᵀX` carries an absolute error of about `ε‖X‖²`, so `σ_i` has relative
 //! error `≈ ε (σ_1/σ_i)²` instead of the SVD's `ε σ_1/σ_i`. Singular values
 //! below `√ε·σ_1 ≈ 1.5·10⁻⁸ σ_1` are not resolved at all (they come out as
-//! `O(√ε σ_1)`). Ranks therefore agree with the dense engine whenever the
-//! rank rule's decision does not depend on singular values below that level
-//! and no singular value lies within `ε (σ_1/σ_i)²` of the threshold: true for
-//! data with a noise floor above `√ε σ_1` (the integration tests), not for
-//! noise-free signals whose median singular value is at rounding level
-//! (there the dense engine's optimal hard threshold is itself rounding
-//! noise). Level-`l` Grams are differences `G_H − …`: their absolute error is
-//! `ε‖H‖²`, so the loss grows with the energy already removed as slow modes.
+//! `O(√ε σ_1)`). Level-`l` Grams are differences `G_H − …`: their absolute
+//! error is `ε‖H‖²`. Each bin therefore checks what its answer depends on
+//! against the estimated eigenvalue error `δ` ([`gram_eigenvalue_error`]):
+//! the rank ([`rank_is_resolved`]), the slow-mode boundary and the slow
+//! reconstruction ([`gram_slow_error`]); where the Gram does not resolve
+//! them, the bin is fitted as the dense engine fits it, from its explicit
+//! data ([`solve_explicit`]). A second pass does the same for every bin
+//! with slow modes when their summed errors are too large against a final
+//! residual.
 //!
 //! # Memory
 //! One `L × L` Gram (the bin's) at a time, `N × (rank)` eigenvectors and
@@ -207,6 +208,8 @@ struct FittedBin {
     slow_eigs: Vec<c64>,
     /// What the bin subtracts: `(F, T, first column of C)`.
     update: Option<(Mat<f64>, Mat<f64>, usize)>,
+    /// Estimated absolute error of the slow reconstruction (Gram fits).
+    slow_error: f64,
 }
 
 impl FittedBin {
@@ -289,6 +292,59 @@ impl BinData {
             rb,
             ete: sym,
         }
+    }
+
+    /// The bin's data `H M_b` (`(d+1) × len`): the plain Hankel columns
+    /// minus `(H E) Q_bᵀ` of the overlapping corrections (FFT products).
+    fn explicit(&self, ops: &HankelOps, corr: &[Correction]) -> Mat<f64> {
+        let rows = ops.d + 1;
+        let y = ops.signal();
+        let s = self.s;
+        let mut m = Mat::from_fn(rows, self.len, |r, j| y[s + j + r]);
+        if self.qb.ncols() > 0 {
+            let k = self.qb.ncols();
+            let mut e_emb = Mat::<f64>::zeros(ops.ncols, k);
+            let mut o = 0;
+            for &c in &self.rel {
+                let cc = &corr[c];
+                for j in 0..cc.k() {
+                    for t in 0..cc.e.nrows() {
+                        e_emb[(cc.e_off + t, o + j)] = cc.e[(t, j)];
+                    }
+                }
+                o += cc.k();
+            }
+            let he = ops.h_mul_mat(&e_emb);
+            faer::linalg::matmul::matmul(
+                m.as_mut(),
+                faer::Accum::Add,
+                &he,
+                self.qb.transpose(),
+                -1.0,
+                faer::get_global_parallelism(),
+            );
+        }
+        m
+    }
+
+    /// The energy the corrections removed from the bin's `X`:
+    /// `trace(X_Hᵀ X_H) − trace(XᵀX)` (zero without corrections).
+    fn removed_energy(&self, ops: &HankelOps) -> f64 {
+        if self.qb.ncols() == 0 {
+            return 0.0;
+        }
+        let y = ops.signal();
+        let (d, nx) = (ops.d, self.len - 1);
+        let mut diag = y[self.s..=self.s + d].iter().map(|v| v * v).sum::<f64>();
+        let mut plain = 0.0;
+        for i in 0..nx {
+            if i > 0 {
+                diag +=
+                    y[self.s + i + d] * y[self.s + i + d] - y[self.s + i - 1] * y[self.s + i - 1];
+            }
+            plain += diag;
+        }
+        plain - self.trace_x(ops)
     }
 
     /// The bin's Gram `M_bᵀ HᵀH M_b` (`len × len`).
@@ -866,19 +922,43 @@ impl Trace {
     }
 }
 
-/// Fits the DMD of one bin from its Gram.
-fn fit_bin(
+/// What the first three steps of a bin fit produce: the retained right
+/// singular vectors `V` (`L−1 × r`) and singular values, the eigenvalues and
+/// unit eigenvectors `W` of `Ã`, and the amplitudes.
+struct Solved {
+    v: Mat<f64>,
+    sigma: Vec<f64>,
+    eigenvalues: Vec<c64>,
+    w: Mat<c64>,
+    amps: Vec<c64>,
+    /// From the Gram: the estimated absolute error of its eigenvalues.
+    gram_error: Option<f64>,
+}
+
+/// The first column of the bin's modes' basis `B` in the bin's data: `X`
+/// (projected modes) or `Ȳ` (exact modes).
+fn basis_column(modes: ModeKind) -> usize {
+    match modes {
+        ModeKind::Projected => 0,
+        ModeKind::Exact => 1,
+    }
+}
+
+/// Steps 1–3 from the bin's Gram, or `Ok(None)` when the Gram does not
+/// resolve what the bin's answer depends on ([`gram_resolves`]): then the
+/// caller takes [`solve_explicit`].
+#[allow(clippy::too_many_arguments)]
+fn solve_by_gram(
     ops: &HankelOps,
     corr: &[Correction],
+    data: &BinData,
     options: &MrdmdOptions,
-    (level, index, s, len): (usize, usize, usize, usize),
-    want_modes: bool,
+    (level, index): (usize, usize),
     mode: HankelMode,
-) -> Result<FittedBin> {
-    let trace = Trace::start(level, index, len);
-    let data = BinData::new(corr, s, len);
+    trace: &Trace,
+) -> Result<Option<Solved>> {
     let rows = ops.d + 1;
-    let nx = len - 1;
+    let nx = data.len - 1;
     let n_sigma = rows.min(nx);
     let rank_rule = options.dmd.rank;
 
@@ -887,7 +967,7 @@ fn fit_bin(
         fast_top(
             ops,
             corr,
-            &data,
+            data,
             rank_rule,
             rows,
             nx,
@@ -896,42 +976,48 @@ fn fit_bin(
     } else {
         None
     };
+    // the Gram's eigenvalue error, when the exact path ran
+    let mut resolution: Option<f64> = None;
     let (r, sigma, v) = match fast {
         Some(t) => t,
         None => {
+            let removed = data.removed_energy(ops);
             let g = data.gram(ops);
             trace.mark("Gram");
             let mut chosen = 0usize;
+            let mut resolved = true;
             let (vals, v) = symeig::top_eigen(g, nx, |vals| {
-                let sigma: Vec<f64> = vals[..n_sigma].iter().map(|&l| l.max(0.0).sqrt()).collect();
+                let vals = &vals[..n_sigma];
+                let sigma: Vec<f64> = vals.iter().map(|&l| l.max(0.0).sqrt()).collect();
                 chosen = retained_rank(&rank_rule, &sigma, rows, nx);
-                chosen
+                let delta = gram_eigenvalue_error(vals[0], removed, nx);
+                resolution = Some(delta);
+                resolved = rank_is_resolved(&rank_rule, vals, rows, nx, delta, chosen);
+                if resolved {
+                    chosen
+                } else {
+                    0
+                }
             })?;
+            if !resolved {
+                return Ok(None);
+            }
             let sigma: Vec<f64> = vals[..chosen].iter().map(|&l| l.max(0.0).sqrt()).collect();
             (chosen, sigma, v)
         }
     };
     trace.mark("rank rule and top eigenvectors");
-    let use_operator = mode == HankelMode::Fast && nx > FAST_MIN_COLUMNS;
-    let empty = |r: usize| FittedBin {
-        summary: BinSummary {
-            level,
-            index,
-            start: s,
-            len,
-            rank: r,
-            eigenvalues: Vec::new(),
-            slow: Vec::new(),
-            slow_amplitudes: Vec::new(),
-            slow_modes: want_modes.then(|| Mat::zeros(rows, 0)),
-        },
-        recon: Mat::zeros(ops.ncols, 0),
-        slow_eigs: Vec::new(),
-        update: None,
-    };
     if r == 0 {
-        return Ok(empty(0));
+        return Ok(Some(Solved {
+            v,
+            sigma,
+            eigenvalues: Vec::new(),
+            w: Mat::zeros(0, 0),
+            amps: Vec::new(),
+            gram_error: resolution,
+        }));
     }
+    let use_operator = mode == HankelMode::Fast && nx > FAST_MIN_COLUMNS;
 
     // 2. Ã = Σ⁻¹ Vᵀ XᵀȲ V Σ⁻¹ (projected modes: `atilde_by_shift`, one FFT
     //    column). Exact modes need `ȲᵀȲ V` too: the Gram again (the
@@ -956,17 +1042,14 @@ fn fit_bin(
     trace.mark("XᵀȲ V Σ⁻¹, Ã");
     let (eigenvalues, w, rf) = eigen_unit_real_form(atilde.as_ref())?;
     trace.mark("eigen-decomposition of Ã");
-
     // 3. amplitudes. Projected: B = X V Σ⁻¹ = U has orthonormal columns (V
     //    holds eigenvectors of XᵀX), BᵀB = I. Exact: B = Ȳ V Σ⁻¹. Either way
     //    Bᵀx₀ = Σ⁻¹ Vᵀ (column 0 of XᵀX or of ȲᵀX).
-    let (c0, sb) = match options.dmd.modes {
-        ModeKind::Projected => (0usize, None),
-        ModeKind::Exact => {
-            let gyy_vs = apply(1, 1, &vs);
-            (1usize, Some(vs.transpose() * &gyy_vs))
-        }
-    };
+    let c0 = basis_column(options.dmd.modes);
+    let sb = exact_modes.then(|| {
+        let gyy_vs = apply(1, 1, &vs);
+        vs.transpose() * &gyy_vs
+    });
     let gx0 = apply(c0, 0, &unit_column(nx, 0));
     let bx: Vec<f64> = (0..r)
         .map(|k| (0..nx).map(|i| vs[(i, k)] * gx0[(i, 0)]).sum())
@@ -974,17 +1057,302 @@ fn fit_bin(
     drop(g);
     trace.mark("products for the amplitudes");
     let amps = amplitudes(sb.as_ref(), &bx, (&w, Some(&rf)), rows)?;
-    drop(rf);
     trace.mark("amplitudes");
+    Ok(Some(Solved {
+        v,
+        sigma,
+        eigenvalues,
+        w,
+        amps,
+        gram_error: resolution,
+    }))
+}
 
-    // 4. slow modes
-    let rho = options.max_cycles / len as f64;
-    let slow: Vec<usize> = eigenvalues
+/// Steps 1–3 as the dense engine takes them, on the bin's data formed
+/// explicitly (`(d+1) × L`, by FFT products): the thin SVD of `X`, the rank
+/// rule on its singular values, `Ã = Uᵀ Ȳ V Σ⁻¹`, and the amplitudes from
+/// `B = U` (projected) or `B = Ȳ V Σ⁻¹` (exact). `O(d L²)` flops and
+/// `16 (d+1) L` bytes: the path for bins whose answer the Gram cannot
+/// resolve.
+fn solve_explicit(
+    ops: &HankelOps,
+    corr: &[Correction],
+    data: &BinData,
+    options: &MrdmdOptions,
+    trace: &Trace,
+) -> Result<Solved> {
+    let rows = ops.d + 1;
+    let nx = data.len - 1;
+    let full = data.explicit(ops, corr);
+    let x = full.as_ref().subcols(0, nx);
+    let ybar = full.as_ref().subcols(1, nx);
+    let svd = x.thin_svd().map_err(|_| Error::NoConvergence("the SVD"))?;
+    let sigma_all: Vec<f64> = svd.S().column_vector().iter().copied().collect();
+    let r = retained_rank(&options.dmd.rank, &sigma_all, rows, nx);
+    trace.mark("explicit data and SVD");
+    let v = svd.V().subcols(0, r).to_owned();
+    let sigma = sigma_all[..r].to_vec();
+    if r == 0 {
+        return Ok(Solved {
+            v,
+            sigma,
+            eigenvalues: Vec::new(),
+            w: Mat::zeros(0, 0),
+            amps: Vec::new(),
+            gram_error: None,
+        });
+    }
+    let u = svd.U().subcols(0, r);
+    let mut yvs: Mat<f64> = ybar * &v;
+    for k in 0..r {
+        let inv = 1.0 / sigma[k];
+        for i in 0..rows {
+            yvs[(i, k)] *= inv;
+        }
+    }
+    let atilde: Mat<f64> = u.transpose() * &yvs;
+    let (eigenvalues, w, rf) = eigen_unit_real_form(atilde.as_ref())?;
+    let x0 = x.col(0);
+    let (sb, basis) = match options.dmd.modes {
+        ModeKind::Projected => (None, u),
+        ModeKind::Exact => (Some(yvs.transpose() * &yvs), yvs.as_ref()),
+    };
+    let bx: Vec<f64> = (0..r).map(|k| basis.col(k).transpose() * x0).collect();
+    let amps = amplitudes(sb.as_ref(), &bx, (&w, Some(&rf)), rows)?;
+    trace.mark("Ã, its eigen-decomposition and the amplitudes");
+    Ok(Solved {
+        v,
+        sigma,
+        eigenvalues,
+        w,
+        amps,
+        gram_error: None,
+    })
+}
+
+/// Factor of `ε √L ‖G‖` in the estimated absolute error of a bin Gram's
+/// eigenvalues (backward-stable reduction of an `L × L` matrix; the
+/// lagged-product Gram's own rounding is smaller).
+const GRAM_ERROR_FACTOR: f64 = 4.0;
+
+/// Estimated absolute error of the eigenvalues of a bin's Gram whose largest
+/// eigenvalue is `lambda1`: `c ε √L (λ₁ + removed)`, with `removed` the
+/// energy the earlier levels' slow modes took out of the bin (a level-`l`
+/// Gram is a difference `G_H − …`, rounded relative to `‖G_H‖`).
+fn gram_eigenvalue_error(lambda1: f64, removed: f64, nx: usize) -> f64 {
+    GRAM_ERROR_FACTOR * f64::EPSILON * (nx as f64).sqrt() * (lambda1.max(0.0) + removed.max(0.0))
+}
+
+/// Whether the rank rule gives the same rank for every spectrum within
+/// `±delta` of the Gram's eigenvalues `vals` (non-increasing), and the
+/// retained `chosen` ones stay above `delta` (no retained singular value
+/// could be zero). A fixed rank is decided without the spectrum; the full
+/// rank needs every eigenvalue resolved.
+fn rank_is_resolved(
+    rule: &Rank,
+    vals: &[f64],
+    rows: usize,
+    cols: usize,
+    delta: f64,
+    chosen: usize,
+) -> bool {
+    if chosen > 0 && !(vals[chosen - 1] > delta) {
+        return false;
+    }
+    let lo: Vec<f64> = vals.iter().map(|&l| (l - delta).max(0.0).sqrt()).collect();
+    let hi: Vec<f64> = vals.iter().map(|&l| (l + delta).max(0.0).sqrt()).collect();
+    match *rule {
+        Rank::OptimalHardThreshold => {
+            let tau_lo = crate::rank::optimal_hard_threshold(&lo, rows, cols);
+            let tau_hi = crate::rank::optimal_hard_threshold(&hi, rows, cols);
+            let r_min = lo.iter().filter(|&&s| s > tau_hi).count().max(1);
+            let r_max = hi.iter().filter(|&&s| s > tau_lo).count().max(1);
+            r_min == r_max
+        }
+        Rank::Energy(f) => {
+            // F_k = S_k / (S_k + rest_k) with every eigenvalue within ±δ:
+            // the first k reaching f under the bounds brackets the rank
+            let n = vals.len();
+            let total: f64 = vals.iter().map(|&l| l.max(0.0)).sum();
+            let mut head = 0.0;
+            let (mut r_min, mut r_max) = (None, None);
+            for k in 0..n {
+                head += vals[k].max(0.0);
+                let rest = (total - head).max(0.0);
+                let (kk, nk) = ((k + 1) as f64 * delta, (n - k - 1) as f64 * delta);
+                let up = (head + kk) / (head + kk + (rest - nk).max(0.0)).max(f64::MIN_POSITIVE);
+                let down = (head - kk).max(0.0) / (head - kk + rest + nk).max(f64::MIN_POSITIVE);
+                if r_min.is_none() && up >= f {
+                    r_min = Some(k);
+                }
+                if down >= f {
+                    r_max = Some(k);
+                    break;
+                }
+            }
+            r_min.is_some() && r_min == r_max
+        }
+        Rank::Fixed(_) => true,
+        Rank::Full => vals.iter().all(|&l| l > delta),
+    }
+}
+
+/// Estimated relative error of `r_0` above which a Gram fit with slow modes
+/// is redone from the bin's explicit data (the bound is `10⁻⁶`).
+const SLOW_MODE_TOLERANCE: f64 = 1e-9;
+
+/// Multiple of `Ã`'s estimated relative error kept between every
+/// eigenvalue's `|ln λ|` and the slow-mode boundary.
+const SLOW_EDGE_FACTOR: f64 = 10.0;
+
+/// The estimated absolute error of a Gram fit's slow reconstruction of the
+/// bin's first column (`0` without slow modes), or `None` when the Gram
+/// does not resolve the bin's slow modes (or `force` and there are slow
+/// modes). `rel = δ/σ_r²` bounds the relative error of `Ã`'s entries and of
+/// the retained singular triplets (`δ` the Gram's eigenvalue error).
+/// Unresolved when an eigenvalue lies within `SLOW_EDGE_FACTOR · rel` of
+/// the slow-mode boundary `|ln λ| = 2π max_cycles / L` (the slow-mode count
+/// could differ), or when there are slow modes and `rel · ‖x₀‖` (the error
+/// carried into the residual of the bin's first column) exceeds
+/// [`SLOW_MODE_TOLERANCE`] of that residual `‖x₀ − x̂₀‖`. Later levels can
+/// shrink the residual further: [`HankelEngine`] compares the sum of these
+/// errors with the final `r_i` too.
+fn gram_slow_error(
+    ops: &HankelOps,
+    corr: &[Correction],
+    data: &BinData,
+    options: &MrdmdOptions,
+    solved: &Solved,
+    (delta, force): (f64, bool),
+) -> Option<f64> {
+    let r = solved.sigma.len();
+    if r == 0 {
+        return Some(0.0);
+    }
+    // first-order error of eigenvalue k: |w_kᴴ δÃ w_k| with
+    // |δÃ_lm| ≤ δ/(σ_l σ_m), at most δ (Σ_l |w_lk|/σ_l)² (the typical
+    // δ ‖Σ⁻¹ w_k‖² let low-noise mismatches through)
+    let weight = |k: usize| {
+        let s: f64 = (0..r)
+            .map(|l| solved.w[(l, k)].norm() / solved.sigma[l])
+            .sum();
+        delta * s * s
+    };
+    let edge = 2.0 * std::f64::consts::PI * options.max_cycles / data.len as f64;
+    if (0..solved.eigenvalues.len()).any(|k| {
+        (eig_ln(solved.eigenvalues[k]).norm() - edge).abs() <= SLOW_EDGE_FACTOR * weight(k)
+    }) {
+        return None;
+    }
+    let slow = slow_indices(&solved.eigenvalues, options.max_cycles, data.len);
+    if slow.is_empty() {
+        return Some(0.0);
+    }
+    let rel = slow.iter().map(|&k| weight(k)).fold(0.0, f64::max);
+    if force || rel > SLOW_MODE_TOLERANCE {
+        return None;
+    }
+    // x̂₀ = B Re(W_s b_s) (λ⁰ = 1), B = data columns c0.. times V Σ⁻¹
+    let nx = data.len - 1;
+    let c0 = basis_column(options.dmd.modes);
+    let coef: Mat<f64> = Mat::from_fn(r, 1, |t, _| {
+        slow.iter()
+            .map(|&k| (solved.w[(t, k)] * solved.amps[k]).re)
+            .sum::<f64>()
+            / solved.sigma[t]
+    });
+    let f: Mat<f64> = &solved.v * &coef;
+    let recon = data.embed(corr, ops.ncols, c0, &f);
+    let x0 = data.embed(corr, ops.ncols, 0, &unit_column(nx, 0));
+    let resid: Vec<f64> = (0..ops.ncols).map(|i| x0[(i, 0)] - recon[(i, 0)]).collect();
+    let x0: Vec<f64> = (0..ops.ncols).map(|i| x0[(i, 0)]).collect();
+    let norm = |v: Vec<f64>| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let (nx0, nres) = (norm(ops.h_mul(&x0)), norm(ops.h_mul(&resid)));
+    (rel * nx0 <= SLOW_MODE_TOLERANCE * nres).then_some(rel * nx0)
+}
+
+/// The slow modes: `|ln λ| < 2π max_cycles / L` (PyDMD's `mrDMD` rule).
+fn slow_indices(eigenvalues: &[c64], max_cycles: f64, len: usize) -> Vec<usize> {
+    let rho = max_cycles / len as f64;
+    eigenvalues
         .iter()
         .enumerate()
         .filter(|(_, &l)| eig_ln(l).norm() < rho * 2.0 * std::f64::consts::PI)
         .map(|(k, _)| k)
-        .collect();
+        .collect()
+}
+
+/// Fits the DMD of one bin: from its Gram ([`solve_by_gram`]), or from its
+/// explicit data where the Gram does not resolve the answer
+/// ([`solve_explicit`]).
+fn fit_bin(
+    ops: &HankelOps,
+    corr: &[Correction],
+    options: &MrdmdOptions,
+    (level, index, s, len): (usize, usize, usize, usize),
+    want_modes: bool,
+    (mode, force_explicit_slow): (HankelMode, bool),
+) -> Result<FittedBin> {
+    let trace = Trace::start(level, index, len);
+    let data = BinData::new(corr, s, len);
+    let rows = ops.d + 1;
+    let nx = len - 1;
+    let explicit = |why: &str| {
+        if trace_on() {
+            eprintln!("mrdmd trace: level {level} bin {index}: {why}; explicit data and SVD");
+        }
+        solve_explicit(ops, corr, &data, options, &trace)
+    };
+    let mut slow_error = 0.0;
+    let solved = match solve_by_gram(ops, corr, &data, options, (level, index), mode, &trace)? {
+        None => explicit("the Gram's eigenvalues do not resolve the rank")?,
+        Some(solved) => match solved.gram_error {
+            Some(delta) => {
+                let check = (delta, force_explicit_slow);
+                match gram_slow_error(ops, corr, &data, options, &solved, check) {
+                    Some(e) => {
+                        slow_error = e;
+                        solved
+                    }
+                    None => explicit("the Gram does not resolve the slow modes")?,
+                }
+            }
+            None => solved,
+        },
+    };
+    let Solved {
+        v,
+        sigma,
+        eigenvalues,
+        w,
+        amps,
+        ..
+    } = solved;
+    let r = sigma.len();
+    if r == 0 {
+        return Ok(FittedBin {
+            summary: BinSummary {
+                level,
+                index,
+                start: s,
+                len,
+                rank: 0,
+                eigenvalues: Vec::new(),
+                slow: Vec::new(),
+                slow_amplitudes: Vec::new(),
+                slow_modes: want_modes.then(|| Mat::zeros(rows, 0)),
+            },
+            recon: Mat::zeros(ops.ncols, 0),
+            slow_eigs: Vec::new(),
+            update: None,
+            slow_error: 0.0,
+        });
+    }
+    let c0 = basis_column(options.dmd.modes);
+    let vs = Mat::from_fn(nx, r, |i, k| v[(i, k)] / sigma[k]);
+
+    // 4. slow modes
+    let slow = slow_indices(&eigenvalues, options.max_cycles, len);
     let q = slow.len();
     let slow_eigs: Vec<c64> = slow.iter().map(|&k| eigenvalues[k]).collect();
     // F = V Σ⁻¹ [Re(W_s b_s), −Im(W_s b_s)],  T = [Re λ^j; Im λ^j]
@@ -1046,6 +1414,7 @@ fn fit_bin(
         recon,
         slow_eigs,
         update,
+        slow_error,
     })
 }
 
@@ -1084,85 +1453,124 @@ impl TimeDelayMrdmd for HankelEngine {
             (!request.all_bins).then_some(request.snapshots.as_slice()),
         );
         let ops = HankelOps::new(signal, delay);
-        let mut corr: Vec<Correction> = Vec::new();
-        let mut levels: Vec<Vec<FittedBin>> = Vec::with_capacity(max_level + 1);
-        for l in 0..=max_level {
-            let todo: Vec<(usize, usize, usize, usize)> = all[l]
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| needed[l][*j])
-                .map(|(j, &(s, len))| (l, j, s, len))
-                .collect();
-            // Large bins parallelise inside (faer, FFT columns); many small
-            // bins parallelise across bins.
-            let fitted: Vec<FittedBin> = todo
-                .par_iter()
-                .with_max_len(1)
-                .map(|&b| fit_bin(&ops, &corr, options, b, request.modes, self.options.mode))
-                .collect::<Result<_>>()?;
-            // apply the level's subtractions: update old Q's, add new pairs
-            let mut new_corr = Vec::new();
-            for fb in &fitted {
-                let Some((f, t, c0)) = &fb.update else {
-                    continue;
-                };
-                let (s, len) = (fb.summary.start, fb.summary.len);
-                for cc in corr.iter_mut() {
-                    if !cc.overlaps(s, len) {
+        // One pass fits every needed bin (the Gram where it resolves the
+        // bin). When the Gram fits' estimated slow-reconstruction errors are
+        // too large against a final residual, a second pass refits every
+        // bin with slow modes from its explicit data.
+        let pass = |force: bool| -> Result<(
+            Vec<Vec<FittedBin>>,
+            Vec<(usize, Vec<f64>)>,
+            Vec<(usize, Vec<Vec<f64>>)>,
+            bool,
+        )> {
+            let mut unresolved = false;
+            let mut corr: Vec<Correction> = Vec::new();
+            let mut levels: Vec<Vec<FittedBin>> = Vec::with_capacity(max_level + 1);
+            for l in 0..=max_level {
+                let todo: Vec<(usize, usize, usize, usize)> = all[l]
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| needed[l][*j])
+                    .map(|(j, &(s, len))| (l, j, s, len))
+                    .collect();
+                // Large bins parallelise inside (faer, FFT columns); many small
+                // bins parallelise across bins.
+                let fitted: Vec<FittedBin> = todo
+                    .par_iter()
+                    .with_max_len(1)
+                    .map(|&b| {
+                        fit_bin(
+                            &ops,
+                            &corr,
+                            options,
+                            b,
+                            request.modes,
+                            (self.options.mode, force),
+                        )
+                    })
+                    .collect::<Result<_>>()?;
+                // apply the level's subtractions: update old Q's, add new pairs
+                let mut new_corr = Vec::new();
+                for fb in &fitted {
+                    let Some((f, t, c0)) = &fb.update else {
+                        continue;
+                    };
+                    let (s, len) = (fb.summary.start, fb.summary.len);
+                    for cc in corr.iter_mut() {
+                        if !cc.overlaps(s, len) {
+                            continue;
+                        }
+                        let qc = cc.q_rows(*c0, f.nrows());
+                        let coef: Mat<f64> = f.transpose() * &qc;
+                        let upd: Mat<f64> = t.transpose() * &coef;
+                        cc.sub_rows(s, &upd);
+                    }
+                    let mut e_emb = Mat::<f64>::zeros(ops.ncols, f.ncols());
+                    for j in 0..f.ncols() {
+                        for i in 0..f.nrows() {
+                            e_emb[(c0 + i, j)] = f[(i, j)];
+                        }
+                    }
+                    new_corr.push(Correction {
+                        e_off: *c0,
+                        e: f.clone(),
+                        q_off: s,
+                        q: t.transpose().to_owned(),
+                        r: ops.gram_mul(&e_emb),
+                    });
+                }
+                corr.extend(new_corr);
+                levels.push(fitted);
+            }
+
+            let mut residuals = Vec::new();
+            let mut components = Vec::new();
+            let y = ops.signal();
+            for &i in &request.snapshots {
+                let mut g = vec![0.0; ops.ncols];
+                let mut per_level = Vec::new();
+                for (l, bins) in levels.iter().enumerate() {
+                    let bin = bins.iter().find(|b| b.contains(i)).ok_or_else(|| {
+                        Error::InvalidParameter(format!("snapshot {i} was not fitted at level {l}"))
+                    })?;
+                    if bin.slow_eigs.is_empty() {
+                        if request.components {
+                            per_level.push(vec![0.0; delay + 1]);
+                        }
                         continue;
                     }
-                    let qc = cc.q_rows(*c0, f.nrows());
-                    let coef: Mat<f64> = f.transpose() * &qc;
-                    let upd: Mat<f64> = t.transpose() * &coef;
-                    cc.sub_rows(s, &upd);
-                }
-                let mut e_emb = Mat::<f64>::zeros(ops.ncols, f.ncols());
-                for j in 0..f.ncols() {
-                    for i in 0..f.nrows() {
-                        e_emb[(c0 + i, j)] = f[(i, j)];
-                    }
-                }
-                new_corr.push(Correction {
-                    e_off: *c0,
-                    e: f.clone(),
-                    q_off: s,
-                    q: t.transpose().to_owned(),
-                    r: ops.gram_mul(&e_emb),
-                });
-            }
-            corr.extend(new_corr);
-            levels.push(fitted);
-        }
-
-        let mut residuals = Vec::new();
-        let mut components = Vec::new();
-        let y = ops.signal();
-        for &i in &request.snapshots {
-            let mut g = vec![0.0; ops.ncols];
-            let mut per_level = Vec::new();
-            for (l, bins) in levels.iter().enumerate() {
-                let bin = bins.iter().find(|b| b.contains(i)).ok_or_else(|| {
-                    Error::InvalidParameter(format!("snapshot {i} was not fitted at level {l}"))
-                })?;
-                if bin.slow_eigs.is_empty() {
+                    let coef = bin.coefficients(i);
                     if request.components {
-                        per_level.push(vec![0.0; delay + 1]);
+                        per_level.push(ops.h_mul(&coef));
                     }
-                    continue;
+                    for (a, b) in g.iter_mut().zip(&coef) {
+                        *a += b;
+                    }
                 }
-                let coef = bin.coefficients(i);
+                let rec = ops.h_mul(&g);
+                let resid: Vec<f64> = (0..=delay).map(|r| y[i + r] - rec[r]).collect();
+                // the Gram fits' slow-reconstruction errors against what is left
+                let error: f64 = levels
+                    .iter()
+                    .flatten()
+                    .filter(|b| b.contains(i))
+                    .map(|b| b.slow_error)
+                    .sum();
+                let norm = resid.iter().map(|v| v * v).sum::<f64>().sqrt();
+                unresolved |= error > SLOW_MODE_TOLERANCE * norm;
+                residuals.push((i, resid));
                 if request.components {
-                    per_level.push(ops.h_mul(&coef));
-                }
-                for (a, b) in g.iter_mut().zip(&coef) {
-                    *a += b;
+                    components.push((i, per_level));
                 }
             }
-            let rec = ops.h_mul(&g);
-            residuals.push((i, (0..=delay).map(|r| y[i + r] - rec[r]).collect()));
-            if request.components {
-                components.push((i, per_level));
+            Ok((levels, residuals, components, unresolved))
+        };
+        let (mut levels, mut residuals, mut components, unresolved) = pass(false)?;
+        if unresolved {
+            if trace_on() {
+                eprintln!("mrdmd trace: the Gram fits' slow modes do not resolve the residual; refitting them from explicit data");
             }
+            (levels, residuals, components, _) = pass(true)?;
         }
         let levels = levels
             .into_iter()
@@ -1198,6 +1606,62 @@ mod tests {
     /// `Ã` by the shift identity equals `Σ⁻¹ Vᵀ XᵀȲ V Σ⁻¹` formed from the
     /// snapshots, for well and badly conditioned spectra (sinusoids plus
     /// noise of 10⁻¹ … 10⁻⁵), every retained rank up to 40.
+    #[test]
+    fn rank_resolution_brackets_the_rule_under_the_gram_error() {
+        let (rows, cols) = (601, 300);
+        // a clear gap: 5 signal eigenvalues far above a noise floor
+        let mut vals: Vec<f64> = (0..cols)
+            .map(|i| 1e-6 * (1.0 + 0.5 * (i as f64 / cols as f64)))
+            .collect();
+        for (i, v) in [1.0, 0.5, 0.2, 0.1, 0.05].iter().enumerate() {
+            vals[i] = *v;
+        }
+        vals.sort_by(|a, b| b.total_cmp(a));
+        let sigma: Vec<f64> = vals.iter().map(|l| l.sqrt()).collect();
+        let delta = gram_eigenvalue_error(vals[0], 0.0, cols);
+        for rule in [
+            Rank::OptimalHardThreshold,
+            Rank::Energy(0.9),
+            Rank::Fixed(7),
+            Rank::Full,
+        ] {
+            let r = retained_rank(&rule, &sigma, rows, cols);
+            assert!(
+                rank_is_resolved(&rule, &vals, rows, cols, delta, r),
+                "{rule:?}"
+            );
+        }
+        // the same spectrum with the floor at rounding level: the median, the
+        // full rank and a fixed rank reaching into the floor are unresolved
+        let floor: Vec<f64> = vals
+            .iter()
+            .map(|&l| if l < 1e-3 { l * 1e-10 } else { l })
+            .collect();
+        let s2: Vec<f64> = floor.iter().map(|l| l.sqrt()).collect();
+        for rule in [Rank::OptimalHardThreshold, Rank::Full, Rank::Fixed(7)] {
+            let r = retained_rank(&rule, &s2, rows, cols);
+            assert!(
+                !rank_is_resolved(&rule, &floor, rows, cols, delta, r),
+                "{rule:?}"
+            );
+        }
+        // a fixed rank inside the resolved part stays resolved
+        assert!(rank_is_resolved(
+            &Rank::Fixed(5),
+            &floor,
+            rows,
+            cols,
+            delta,
+            5
+        ));
+        // an energy fraction reached exactly at an eigenvalue within δ of
+        // the boundary is unresolved; one far from it is resolved
+        let e = [0.5, 0.25, 0.25];
+        let d = 1e-12;
+        assert!(!rank_is_resolved(&Rank::Energy(0.75), &e, 3, 3, d, 2));
+        assert!(rank_is_resolved(&Rank::Energy(0.6), &e, 3, 3, d, 2));
+    }
+
     #[test]
     fn atilde_by_shift_matches_the_direct_product() {
         for (noise, seed) in [(1e-1, 4u64), (1e-3, 5), (1e-5, 6)] {
