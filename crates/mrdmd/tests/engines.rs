@@ -197,14 +197,14 @@ fn r0_matches_dense_for_every_rank_rule_and_mode() {
 }
 
 /// Low-noise signals (noise 1e-4 and 1e-6 of a unit signal): the Gram's
-/// rounding `ε (σ_1/σ_r)²` exceeds the 1e-6 bound here (before the explicit
-/// fallback, 18 of these 33 comparisons failed, by up to 3.3), so the bins
-/// whose rank or slow modes the Gram cannot resolve must be refitted from
-/// their explicit data. Not compared: the full rank at noise 1e-6, where a
+/// rounding `ε (σ_1/σ_r)²` exceeds the 1e-6 bound here, so the bins whose
+/// rank or slow modes the Gram cannot resolve must be refitted from their
+/// explicit data. Compared wherever the comparison means something: where a
 /// 1e-15 relative perturbation of the input moves the dense engine's own
-/// `r_0` by 1.9e-7 (the noise-level modes are retained and some are slow),
-/// and noise ≤ 1e-8 or none, where it moves it by 1e-6 to 1 (no engine can
-/// agree with another there; README, Accuracy).
+/// `r_0` by less than 1e-7 (30 of the 36 cases; the others, e.g. a fixed
+/// rank 40 at noise 1e-6 with 34 noise-level modes, move it by up to 1e-6).
+/// Before the explicit path 15 of the 30 failed (slow eigenvalues off by up
+/// to 1.6e-4, `r_0` by up to 5.7e-4).
 #[test]
 fn low_noise_signals_match_dense() {
     let ranks = [
@@ -215,6 +215,7 @@ fn low_noise_signals_match_dense() {
         Rank::Fixed(40),
         Rank::Full,
     ];
+    let mut compared = 0;
     for kind in 0..3u64 {
         for noise in [1e-4, 1e-6] {
             let mut rng = Rng(7 + kind);
@@ -229,16 +230,45 @@ fn low_noise_signals_match_dense() {
                     base + noise * rng.normal()
                 })
                 .collect();
+            // three 1e-15 relative perturbations of the input
+            let nudged: Vec<Vec<f64>> = (0..3)
+                .map(|s| {
+                    y.iter()
+                        .enumerate()
+                        .map(|(i, v)| {
+                            let k = ((i * 7919 + s * 31) % 13) as f64 - 6.0;
+                            v * (1.0 + 1e-15 * k / 6.0)
+                        })
+                        .collect()
+                })
+                .collect();
             for rank in ranks {
-                if rank == Rank::Full && noise < 1e-5 {
-                    continue;
-                }
                 let opts = options(rank, ModeKind::Projected, 4);
                 let what = format!("low noise {noise:e} kind {kind} {rank:?} L=4");
+                let a = DenseEngine
+                    .decompose(&y, 600, &opts, &Request::default())
+                    .unwrap();
+                let sensitivity = nudged
+                    .iter()
+                    .map(|yn| {
+                        let b = DenseEngine
+                            .decompose(yn, 600, &opts, &Request::default())
+                            .unwrap();
+                        rel_l2(b.residual(0).unwrap(), a.residual(0).unwrap())
+                    })
+                    .fold(0.0, f64::max);
+                if sensitivity > 1e-7 {
+                    eprintln!("{what}: not compared (dense self-sensitivity {sensitivity:.1e})");
+                    continue;
+                }
                 compare(&y, 600, &opts, &Request::default(), &what);
+                compared += 1;
             }
         }
     }
+    // 30 on the project machine (the count depends on rounding only near
+    // the 1e-7 cut)
+    assert!(compared >= 28, "only {compared} well-conditioned cases");
 }
 
 #[test]

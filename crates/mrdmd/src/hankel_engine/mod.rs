@@ -1457,7 +1457,12 @@ impl TimeDelayMrdmd for HankelEngine {
         // bin). When the Gram fits' estimated slow-reconstruction errors are
         // too large against a final residual, a second pass refits every
         // bin with slow modes from its explicit data.
-        let pass = |force: bool| -> Result<(
+        // `prior`: the first pass's levels, reused by the second as long as
+        // no slow mode has been subtracted yet (their data are unchanged and
+        // they have no slow modes to refit)
+        let pass = |force: bool,
+                    prior: Vec<Vec<FittedBin>>|
+         -> Result<(
             Vec<Vec<FittedBin>>,
             Vec<(usize, Vec<f64>)>,
             Vec<(usize, Vec<Vec<f64>>)>,
@@ -1466,7 +1471,15 @@ impl TimeDelayMrdmd for HankelEngine {
             let mut unresolved = false;
             let mut corr: Vec<Correction> = Vec::new();
             let mut levels: Vec<Vec<FittedBin>> = Vec::with_capacity(max_level + 1);
+            let mut prior = prior.into_iter();
             for l in 0..=max_level {
+                if let Some(bins) = prior.next() {
+                    if corr.is_empty() && bins.iter().all(|b| b.update.is_none()) {
+                        levels.push(bins);
+                        continue;
+                    }
+                    prior = Vec::new().into_iter();
+                }
                 let todo: Vec<(usize, usize, usize, usize)> = all[l]
                     .iter()
                     .enumerate()
@@ -1565,12 +1578,12 @@ impl TimeDelayMrdmd for HankelEngine {
             }
             Ok((levels, residuals, components, unresolved))
         };
-        let (mut levels, mut residuals, mut components, unresolved) = pass(false)?;
+        let (mut levels, mut residuals, mut components, unresolved) = pass(false, Vec::new())?;
         if unresolved {
             if trace_on() {
                 eprintln!("mrdmd trace: the Gram fits' slow modes do not resolve the residual; refitting them from explicit data");
             }
-            (levels, residuals, components, _) = pass(true)?;
+            (levels, residuals, components, _) = pass(true, levels)?;
         }
         let levels = levels
             .into_iter()
