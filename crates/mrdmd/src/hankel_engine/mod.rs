@@ -41,8 +41,8 @@
 //! against the estimated eigenvalue error `δ` ([`gram_eigenvalue_error`]):
 //! the rank ([`rank_is_resolved`]), the slow-mode boundary and the slow
 //! reconstruction ([`gram_slow_error`]); where the Gram does not resolve
-//! them, the bin is fitted as the dense engine fits it, from its explicit
-//! data ([`solve_explicit`]). A second pass does the same for every bin
+//! them, the bin is fitted with SVD accuracy from its explicit data (QR,
+//! then the SVD of `R`: [`solve_explicit`]). A second pass does the same for every bin
 //! with slow modes when their summed errors are too large against a final
 //! residual.
 //!
@@ -1068,12 +1068,43 @@ fn solve_by_gram(
     }))
 }
 
-/// Steps 1–3 as the dense engine takes them, on the bin's data formed
-/// explicitly (`(d+1) × L`, by FFT products): the thin SVD of `X`, the rank
-/// rule on its singular values, `Ã = Uᵀ Ȳ V Σ⁻¹`, and the amplitudes from
-/// `B = U` (projected) or `B = Ȳ V Σ⁻¹` (exact). `O(d L²)` flops and
-/// `16 (d+1) L` bytes: the path for bins whose answer the Gram cannot
-/// resolve.
+/// `R` of the Householder QR `D = Q R` of a bin's data `D` (`m × L`):
+/// `min(m, L) × L`, upper trapezoidal; `Q` is never formed. `D` is
+/// consumed (the factorisation runs in place).
+fn data_r(mut full: Mat<f64>) -> Mat<f64> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::qr::no_pivoting::factor;
+    let (m, n) = full.shape();
+    let size = m.min(n);
+    let par = faer::get_global_parallelism();
+    let bs = factor::recommended_block_size::<f64>(m, n);
+    let mut coeff = Mat::<f64>::zeros(bs, size);
+    let mut buf = MemBuffer::new(factor::qr_in_place_scratch::<f64>(
+        m,
+        n,
+        bs,
+        par,
+        Default::default(),
+    ));
+    factor::qr_in_place(
+        full.as_mut(),
+        coeff.as_mut(),
+        par,
+        MemStack::new(&mut buf),
+        Default::default(),
+    );
+    Mat::from_fn(size, n, |i, j| if i <= j { full[(i, j)] } else { 0.0 })
+}
+
+/// Steps 1–3 as the dense engine takes them, with SVD accuracy, for bins
+/// whose answer the Gram cannot resolve. The bin's data `D = H M_b`
+/// (`(d+1) × L`, by FFT products) is factored `D = Q R` (Householder,
+/// backward stable); then `X = Q R_x`, `Ȳ = Q R_y`, `x₀ = Q r₀` with `R_x`,
+/// `R_y` the first and last `L−1` columns of `R` and `r₀` its first, so
+/// with the thin SVD `R_x = U_R Σ Vᵀ` (the SVD of `X` is `(Q U_R) Σ Vᵀ`):
+/// `Ã = U_Rᵀ R_y V Σ⁻¹`, projected amplitudes from `Bᵀx₀ = U_Rᵀ r₀`
+/// (`BᵀB = I`), exact ones from `B = R_y V Σ⁻¹` (`BᵀB` and `Bᵀx₀` are
+/// invariant under `Q`). `2 (d+1) L²` flops for the QR, `8 (d+1) L` bytes.
 fn solve_explicit(
     ops: &HankelOps,
     corr: &[Correction],
@@ -1083,13 +1114,13 @@ fn solve_explicit(
 ) -> Result<Solved> {
     let rows = ops.d + 1;
     let nx = data.len - 1;
-    let full = data.explicit(ops, corr);
-    let x = full.as_ref().subcols(0, nx);
-    let ybar = full.as_ref().subcols(1, nx);
-    let svd = x.thin_svd().map_err(|_| Error::NoConvergence("the SVD"))?;
+    let r_full = data_r(data.explicit(ops, corr));
+    let rx = r_full.as_ref().subcols(0, nx);
+    let ry = r_full.as_ref().subcols(1, nx);
+    let svd = rx.thin_svd().map_err(|_| Error::NoConvergence("the SVD"))?;
     let sigma_all: Vec<f64> = svd.S().column_vector().iter().copied().collect();
     let r = retained_rank(&options.dmd.rank, &sigma_all, rows, nx);
-    trace.mark("explicit data and SVD");
+    trace.mark("explicit data, QR and SVD");
     let v = svd.V().subcols(0, r).to_owned();
     let sigma = sigma_all[..r].to_vec();
     if r == 0 {
@@ -1103,16 +1134,16 @@ fn solve_explicit(
         });
     }
     let u = svd.U().subcols(0, r);
-    let mut yvs: Mat<f64> = ybar * &v;
+    let mut yvs: Mat<f64> = ry * &v;
     for k in 0..r {
         let inv = 1.0 / sigma[k];
-        for i in 0..rows {
+        for i in 0..yvs.nrows() {
             yvs[(i, k)] *= inv;
         }
     }
     let atilde: Mat<f64> = u.transpose() * &yvs;
     let (eigenvalues, w, rf) = eigen_unit_real_form(atilde.as_ref())?;
-    let x0 = x.col(0);
+    let x0 = r_full.as_ref().col(0);
     let (sb, basis) = match options.dmd.modes {
         ModeKind::Projected => (None, u),
         ModeKind::Exact => (Some(yvs.transpose() * &yvs), yvs.as_ref()),
@@ -1299,7 +1330,7 @@ fn fit_bin(
     let nx = len - 1;
     let explicit = |why: &str| {
         if trace_on() {
-            eprintln!("mrdmd trace: level {level} bin {index}: {why}; explicit data and SVD");
+            eprintln!("mrdmd trace: level {level} bin {index}: {why}; explicit data, QR and SVD");
         }
         solve_explicit(ops, corr, &data, options, &trace)
     };
