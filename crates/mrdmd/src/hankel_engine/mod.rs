@@ -38,11 +38,11 @@
 //! below `√ε·σ_1 ≈ 1.5·10⁻⁸ σ_1` are not resolved at all (they come out as
 //! `O(√ε σ_1)`). Level-`l` Grams are differences `G_H − …`: their absolute
 //! error is `ε‖H‖²`. Each bin therefore checks what its answer depends on
-//! against the estimated eigenvalue error `δ` ([`gram_eigenvalue_error`]):
-//! the rank ([`rank_is_resolved`]), the slow-mode boundary and the slow
-//! reconstruction ([`gram_slow_error`]); where the Gram does not resolve
+//! against the estimated eigenvalue error `δ` (`gram_eigenvalue_error`):
+//! the rank (`rank_is_resolved`), the slow-mode boundary and the slow
+//! reconstruction (`gram_slow_error`); where the Gram does not resolve
 //! them, the bin is fitted with SVD accuracy from its explicit data (QR,
-//! then the SVD of `R`: [`solve_explicit`]). A second pass does the same for every bin
+//! then the SVD of `R`: `solve_explicit`). A second pass does the same for every bin
 //! with slow modes when their summed errors are too large against a final
 //! residual.
 //!
