@@ -182,3 +182,92 @@ def test_hankel_engine_matches_pydmd(gs, name, factory, delay, max_level, svd_ra
     assert rel_l2(out["residuals"][0], pydmd_residual0(ref, X)) < 1e-6
     for level in range(ref.max_level + 1):
         assert len(out["levels"][level][0]["slow_eigs"]) == len(ref.dmd_tree[level, 0].eigs)
+
+
+def two_tones_low_noise(n=900, seed=4):
+    """Two undamped tones and noise 1e-5 of the signal: the Gram's rounding
+    exceeds the 1e-6 bound here, so the hankel engine must refit the bins it
+    cannot resolve from their explicit data."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n)
+    return np.cos(0.031 * t) + 0.5 * np.sin(0.11 * t + 0.3) + 1e-5 * rng.standard_normal(n)
+
+
+def trend_low_noise(n=900, seed=5):
+    """A damped tone on an offset and a linear trend, noise 1e-4."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n)
+    y = np.cos(0.031 * t) * np.exp(-t / 3000) + 0.2 + 0.001 * t
+    return y + 1e-4 * rng.standard_normal(n)
+
+
+LOW_NOISE_CASES = [
+    ("tones", two_tones_low_noise, 600, 4, 0),
+    ("tones-fixed", two_tones_low_noise, 600, 4, 8),
+    ("trend", trend_low_noise, 600, 4, 0),
+    ("trend-energy", trend_low_noise, 600, 4, 0.999999),
+    ("trend-fixed", trend_low_noise, 600, 4, 40),
+]
+
+
+@pytest.mark.parametrize("name,factory,delay,max_level,svd_rank", LOW_NOISE_CASES)
+def test_hankel_engine_matches_pydmd_at_low_noise(gs, name, factory, delay, max_level, svd_rank):
+    """Low-noise signals, where the Gram alone misses the 1e-6 bound (README,
+    Accuracy): r_0 and the slow-mode counts of every level against PyDMD."""
+    y, X, ref = cached_pydmd(factory, delay, max_level, svd_rank)
+    r0 = pydmd_residual0(ref, X)
+    for engine in ("dense", "hankel"):
+        out = gs._core.time_delay_mrdmd(y, delay, svd_rank=float(svd_rank), max_level=max_level, engine=engine)
+        assert rel_l2(out["residuals"][0], r0) < 1e-6, engine
+        for level in range(ref.max_level + 1):
+            got = len(out["levels"][level][0]["slow_eigs"])
+            assert got == len(ref.dmd_tree[level, 0].eigs), (engine, level)
+
+
+def _random_low_noise(seed):
+    """The signals of one seed: two tones, a damped tone on a random offset
+    and trend, a chirp with a tone; noise 1e-3, 1e-4, 1e-5 (1e-6 drawn for
+    the random stream, not returned); random delay."""
+    rng = np.random.default_rng(100 + seed)
+    t = np.arange(900)
+    for kind in range(3):
+        for noise in [1e-3, 1e-4, 1e-5, 1e-6]:
+            f1, f2 = rng.uniform(0.01, 0.2, 2)
+            if kind == 0:
+                y = np.cos(f1 * t) + 0.5 * np.sin(f2 * t + 0.3)
+            elif kind == 1:
+                y = np.cos(f1 * t) * np.exp(-t / rng.uniform(500, 5000))
+                y = y + rng.uniform(-1, 1) + rng.uniform(-2e-3, 2e-3) * t
+            else:
+                y = np.sin(f1 * t + 2e-5 * t * t) + 0.3 * np.cos(f2 * t)
+            y = y + noise * rng.standard_normal(900)
+            d = int(rng.integers(300, 700))
+            if noise > 2e-6:
+                yield kind, noise, d, y
+
+
+@pytest.mark.parametrize("seed", [0, 4])
+def test_hankel_engine_on_random_low_noise_signals(gs, seed):
+    """Randomised low-noise signals, six rank rules, max_level 4: wherever the
+    dense engine agrees with PyDMD (r_0 < 1e-7, same slow-mode counts), the
+    hankel engine must too (r_0 < 1e-6, same counts). Seed 4 holds the case
+    whose level-4 Gram was rounded relative to the energy removed before
+    (rank 15 instead of 16). At noise 1e-6 (not run here) 2 of the 108 cases
+    of six seeds miss the bound, by 1.6e-6 and 1.9e-6 (README, Accuracy)."""
+    compared = 0
+    for kind, noise, d, y in _random_low_noise(seed):
+        X = hankel(y, d)
+        for rank in [0, 0.99, 0.9999, 6, 20, -1]:
+            ref = pydmd_mrdmd(X, rank, 4)
+            r0 = pydmd_residual0(ref, X)
+            want = [len(ref.dmd_tree[level, 0].eigs) for level in range(ref.max_level + 1)]
+            dense = gs._core.time_delay_mrdmd(y, d, svd_rank=float(rank), max_level=4, engine="dense")
+            slow = [len(b[0]["slow_eigs"]) for b in dense["levels"]]
+            if rel_l2(dense["residuals"][0], r0) > 1e-7 or slow != want:
+                continue
+            out = gs._core.time_delay_mrdmd(y, d, svd_rank=float(rank), max_level=4, engine="hankel")
+            what = (seed, kind, noise, d, rank)
+            assert [len(b[0]["slow_eigs"]) for b in out["levels"]] == want, what
+            assert rel_l2(out["residuals"][0], r0) < 1e-6, what
+            compared += 1
+    assert compared >= 40, compared

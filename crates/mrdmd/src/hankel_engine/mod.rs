@@ -327,6 +327,31 @@ impl BinData {
         m
     }
 
+    /// The size of the terms that cancel in the bin's Gram
+    /// `G_H − R Qᵀ − Q Rᵀ + Q (EᵀR) Qᵀ`: `2‖R_b‖‖Q_b‖ + ‖Q_b‖²‖EᵀR‖`, plus
+    /// the FFT products' rounding in `R` and `EᵀR`
+    /// (`log₂ n · ‖y‖² ‖E‖ (2‖Q_b‖ + ‖E‖‖Q_b‖²)`, Frobenius norms; zero
+    /// without corrections). The Gram's rounding is relative to this, not
+    /// to its own eigenvalues: a bin whose slow modes were removed keeps
+    /// little energy, and `E` (`V Σ⁻¹ W b` of earlier bins) can be large.
+    fn cancellation_scale(&self, ops: &HankelOps, corr: &[Correction]) -> f64 {
+        if self.qb.ncols() == 0 {
+            return 0.0;
+        }
+        let fro = |m: &Mat<f64>| m.norm_l2();
+        let (q, rr, ete) = (fro(&self.qb), fro(&self.rb), fro(&self.ete));
+        let e: f64 = self
+            .rel
+            .iter()
+            .map(|&c| corr[c].e.norm_l2().powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let y = ops.signal();
+        let energy: f64 = y.iter().map(|v| v * v).sum();
+        let fft = (y.len() as f64).log2().max(1.0);
+        2.0 * rr * q + q * q * ete + fft * energy * e * (2.0 * q + e * q * q)
+    }
+
     /// The energy the corrections removed from the bin's `X`:
     /// `trace(X_Hᵀ X_H) − trace(XᵀX)` (zero without corrections).
     fn removed_energy(&self, ops: &HankelOps) -> f64 {
@@ -981,7 +1006,7 @@ fn solve_by_gram(
     let (r, sigma, v) = match fast {
         Some(t) => t,
         None => {
-            let removed = data.removed_energy(ops);
+            let removed = data.removed_energy(ops) + data.cancellation_scale(ops, corr);
             let g = data.gram(ops);
             trace.mark("Gram");
             let mut chosen = 0usize;
@@ -1168,8 +1193,9 @@ const GRAM_ERROR_FACTOR: f64 = 4.0;
 
 /// Estimated absolute error of the eigenvalues of a bin's Gram whose largest
 /// eigenvalue is `lambda1`: `c ε √L (λ₁ + removed)`, with `removed` the
-/// energy the earlier levels' slow modes took out of the bin (a level-`l`
-/// Gram is a difference `G_H − …`, rounded relative to `‖G_H‖`).
+/// size of what cancels in it (the energy the earlier levels' slow modes
+/// took out of the bin and [`BinData::cancellation_scale`]: a level-`l`
+/// Gram is a difference `G_H − …`, rounded relative to its terms).
 fn gram_eigenvalue_error(lambda1: f64, removed: f64, nx: usize) -> f64 {
     GRAM_ERROR_FACTOR * f64::EPSILON * (nx as f64).sqrt() * (lambda1.max(0.0) + removed.max(0.0))
 }
@@ -1229,8 +1255,9 @@ fn rank_is_resolved(
 }
 
 /// Estimated relative error of `r_0` above which a Gram fit with slow modes
-/// is redone from the bin's explicit data (the bound is `10⁻⁶`).
-const SLOW_MODE_TOLERANCE: f64 = 1e-9;
+/// is redone from the bin's explicit data (the bound is `10⁻⁶`; the
+/// first-order estimates have been seen 10³ below the actual error).
+const SLOW_MODE_TOLERANCE: f64 = 1e-11;
 
 /// Multiple of `Ã`'s estimated relative error kept between every
 /// eigenvalue's `|ln λ|` and the slow-mode boundary.
@@ -1239,14 +1266,17 @@ const SLOW_EDGE_FACTOR: f64 = 10.0;
 /// The estimated absolute error of a Gram fit's slow reconstruction of the
 /// bin's first column (`0` without slow modes), or `None` when the Gram
 /// does not resolve the bin's slow modes (or `force` and there are slow
-/// modes). `rel = δ/σ_r²` bounds the relative error of `Ã`'s entries and of
-/// the retained singular triplets (`δ` the Gram's eigenvalue error).
-/// Unresolved when an eigenvalue lies within `SLOW_EDGE_FACTOR · rel` of
-/// the slow-mode boundary `|ln λ| = 2π max_cycles / L` (the slow-mode count
-/// could differ), or when there are slow modes and `rel · ‖x₀‖` (the error
-/// carried into the residual of the bin's first column) exceeds
-/// [`SLOW_MODE_TOLERANCE`] of that residual `‖x₀ − x̂₀‖`. Later levels can
-/// shrink the residual further: [`HankelEngine`] compares the sum of these
+/// modes). `δ` is the Gram's eigenvalue error; `Ã`'s entries and the
+/// retained triplets then carry relative errors up to `δ/(σ_l σ_m)`.
+/// Unresolved when an eigenvalue lies within `SLOW_EDGE_FACTOR` times its
+/// first-order error `δ (Σ_l |w_lk|/σ_l)²` of the slow-mode boundary
+/// `|ln λ| = 2π max_cycles / L` (the slow-mode count could differ), or when
+/// there are slow modes and `rel · ‖x₀‖` (`rel` the largest first-order
+/// error of a slow eigenvalue or amplitude, through its left and right
+/// eigenvectors; carried into the residual of the bin's first column)
+/// exceeds [`SLOW_MODE_TOLERANCE`] of that residual `‖x₀ − x̂₀‖`. Later
+/// levels can shrink the residual further: [`HankelEngine`] compares the sum
+/// of these
 /// errors with the final `r_i` too.
 fn gram_slow_error(
     ops: &HankelOps,
@@ -1279,7 +1309,31 @@ fn gram_slow_error(
     if slow.is_empty() {
         return Some(0.0);
     }
-    let rel = slow.iter().map(|&k| weight(k)).fold(0.0, f64::max);
+    // a slow mode's eigenvalue and amplitude through its left eigenvector
+    // z_k (row k of W⁻¹, which can reach the smallest σ): first order
+    // |δλ_k| ≤ δ (Σ_l |z_lk|/σ_l)(Σ_m |w_mk|/σ_m), and
+    // |δb_k| ≤ δ Σ_l |z_lk| |c_l| / σ_l² relative to |b_k| (c = W b = Bᵀx₀,
+    // whose entries carry the retained triplets' relative errors δ/σ_l²)
+    let sel = Mat::<c64>::from_fn(r, slow.len(), |i, c| {
+        c64::new(if i == slow[c] { 1.0 } else { 0.0 }, 0.0)
+    });
+    let z = faer::linalg::solvers::Solve::solve_transpose(&solved.w.partial_piv_lu(), &sel);
+    let c: Vec<c64> = (0..r)
+        .map(|l| (0..r).map(|j| solved.w[(l, j)] * solved.amps[j]).sum())
+        .collect();
+    let mut rel = 0.0f64;
+    for (col, &k) in slow.iter().enumerate() {
+        let (mut zs, mut ws, mut amp) = (0.0, 0.0, 0.0);
+        for l in 0..r {
+            let s = solved.sigma[l];
+            zs += z[(l, col)].norm() / s;
+            ws += solved.w[(l, k)].norm() / s;
+            amp += z[(l, col)].norm() * c[l].norm() / (s * s);
+        }
+        let bk = solved.amps[k].norm().max(f64::MIN_POSITIVE);
+        let e = (delta * zs * ws).max(delta * amp / bk);
+        rel = rel.max(if e.is_finite() { e } else { f64::INFINITY });
+    }
     if force || rel > SLOW_MODE_TOLERANCE {
         return None;
     }
