@@ -42,9 +42,9 @@
 //! the rank (`rank_is_resolved`), the slow-mode boundary and the slow
 //! reconstruction (`gram_slow_error`); where the Gram does not resolve
 //! them, the bin is fitted with SVD accuracy from its explicit data (QR,
-//! then the SVD of `R`: `solve_explicit`). A second pass does the same for every bin
-//! with slow modes when their summed errors are too large against a final
-//! residual.
+//! then the SVD of `R`: `solve_explicit`). A second pass does the same for
+//! every bin with slow modes when their summed errors are too large against
+//! a final residual.
 //!
 //! # Memory
 //! One `L × L` Gram (the bin's) at a time, `N × (rank)` eigenvectors and
@@ -307,11 +307,10 @@ impl BinData {
             let mut o = 0;
             for &c in &self.rel {
                 let cc = &corr[c];
-                for j in 0..cc.k() {
-                    for t in 0..cc.e.nrows() {
-                        e_emb[(cc.e_off + t, o + j)] = cc.e[(t, j)];
-                    }
-                }
+                e_emb
+                    .as_mut()
+                    .submatrix_mut(cc.e_off, o, cc.e.nrows(), cc.k())
+                    .copy_from(&cc.e);
                 o += cc.k();
             }
             let he = ops.h_mul_mat(&e_emb);
@@ -350,26 +349,6 @@ impl BinData {
         let energy: f64 = y.iter().map(|v| v * v).sum();
         let fft = (y.len() as f64).log2().max(1.0);
         2.0 * rr * q + q * q * ete + fft * energy * e * (2.0 * q + e * q * q)
-    }
-
-    /// The energy the corrections removed from the bin's `X`:
-    /// `trace(X_Hᵀ X_H) − trace(XᵀX)` (zero without corrections).
-    fn removed_energy(&self, ops: &HankelOps) -> f64 {
-        if self.qb.ncols() == 0 {
-            return 0.0;
-        }
-        let y = ops.signal();
-        let (d, nx) = (ops.d, self.len - 1);
-        let mut diag = y[self.s..=self.s + d].iter().map(|v| v * v).sum::<f64>();
-        let mut plain = 0.0;
-        for i in 0..nx {
-            if i > 0 {
-                diag +=
-                    y[self.s + i + d] * y[self.s + i + d] - y[self.s + i - 1] * y[self.s + i - 1];
-            }
-            plain += diag;
-        }
-        plain - self.trace_x(ops)
     }
 
     /// The bin's Gram `M_bᵀ HᵀH M_b` (`len × len`).
@@ -436,20 +415,32 @@ impl BinData {
         let nx = self.len - 1;
         let mut diag = y[self.s..=self.s + d].iter().map(|v| v * v).sum::<f64>();
         let mut total = 0.0;
-        let k = self.qb.ncols();
-        let qe: Mat<f64> = &self.qb * &self.ete;
         for i in 0..nx {
             if i > 0 {
                 diag +=
                     y[self.s + i + d] * y[self.s + i + d] - y[self.s + i - 1] * y[self.s + i - 1];
             }
-            let mut corr = 0.0;
-            for c in 0..k {
-                corr += 2.0 * self.rb[(i, c)] * self.qb[(i, c)] - qe[(i, c)] * self.qb[(i, c)];
-            }
-            total += diag - corr;
+            total += diag;
         }
-        total
+        total - self.removed_energy()
+    }
+
+    /// The energy the corrections removed from the bin's `X`:
+    /// `trace(X_Hᵀ X_H) − trace(XᵀX)`, the trace of `R Qᵀ + Q Rᵀ − Q (EᵀR) Qᵀ`
+    /// on the bin's `X` columns (zero without corrections).
+    fn removed_energy(&self) -> f64 {
+        let k = self.qb.ncols();
+        if k == 0 {
+            return 0.0;
+        }
+        let qe: Mat<f64> = &self.qb * &self.ete;
+        (0..self.len - 1)
+            .map(|i| {
+                (0..k)
+                    .map(|c| 2.0 * self.rb[(i, c)] * self.qb[(i, c)] - qe[(i, c)] * self.qb[(i, c)])
+                    .sum::<f64>()
+            })
+            .sum()
     }
 
     /// `M_b[:, cols] A` as an `N`-row coefficient matrix, for `A` indexed by
@@ -960,6 +951,20 @@ struct Solved {
     gram_error: Option<f64>,
 }
 
+impl Solved {
+    /// A fit that retains no mode (rank 0).
+    fn without_modes(v: Mat<f64>, sigma: Vec<f64>, gram_error: Option<f64>) -> Solved {
+        Solved {
+            v,
+            sigma,
+            eigenvalues: Vec::new(),
+            w: Mat::zeros(0, 0),
+            amps: Vec::new(),
+            gram_error,
+        }
+    }
+}
+
 /// The first column of the bin's modes' basis `B` in the bin's data: `X`
 /// (projected modes) or `Ȳ` (exact modes).
 fn basis_column(modes: ModeKind) -> usize {
@@ -969,10 +974,10 @@ fn basis_column(modes: ModeKind) -> usize {
     }
 }
 
-/// Steps 1–3 from the bin's Gram, or `Ok(None)` when the Gram does not
-/// resolve what the bin's answer depends on ([`gram_resolves`]): then the
-/// caller takes [`solve_explicit`].
-#[allow(clippy::too_many_arguments)]
+/// Steps 1–3 from the bin's Gram, or `Ok(None)` when the Gram's eigenvalues
+/// do not resolve the rank ([`rank_is_resolved`]): then the caller takes
+/// [`solve_explicit`]. The slow modes are checked by the caller
+/// ([`gram_slow_error`]).
 fn solve_by_gram(
     ops: &HankelOps,
     corr: &[Correction],
@@ -1006,7 +1011,7 @@ fn solve_by_gram(
     let (r, sigma, v) = match fast {
         Some(t) => t,
         None => {
-            let removed = data.removed_energy(ops) + data.cancellation_scale(ops, corr);
+            let removed = data.removed_energy() + data.cancellation_scale(ops, corr);
             let g = data.gram(ops);
             trace.mark("Gram");
             let mut chosen = 0usize;
@@ -1033,14 +1038,7 @@ fn solve_by_gram(
     };
     trace.mark("rank rule and top eigenvectors");
     if r == 0 {
-        return Ok(Some(Solved {
-            v,
-            sigma,
-            eigenvalues: Vec::new(),
-            w: Mat::zeros(0, 0),
-            amps: Vec::new(),
-            gram_error: resolution,
-        }));
+        return Ok(Some(Solved::without_modes(v, sigma, resolution)));
     }
     let use_operator = mode == HankelMode::Fast && nx > FAST_MIN_COLUMNS;
 
@@ -1149,14 +1147,7 @@ fn solve_explicit(
     let v = svd.V().subcols(0, r).to_owned();
     let sigma = sigma_all[..r].to_vec();
     if r == 0 {
-        return Ok(Solved {
-            v,
-            sigma,
-            eigenvalues: Vec::new(),
-            w: Mat::zeros(0, 0),
-            amps: Vec::new(),
-            gram_error: None,
-        });
+        return Ok(Solved::without_modes(v, sigma, None));
     }
     let u = svd.U().subcols(0, r);
     let mut yvs: Mat<f64> = ry * &v;
@@ -1233,8 +1224,8 @@ fn rank_is_resolved(
             let total: f64 = vals.iter().map(|&l| l.max(0.0)).sum();
             let mut head = 0.0;
             let (mut r_min, mut r_max) = (None, None);
-            for k in 0..n {
-                head += vals[k].max(0.0);
+            for (k, &l) in vals.iter().enumerate() {
+                head += l.max(0.0);
                 let rest = (total - head).max(0.0);
                 let (kk, nk) = ((k + 1) as f64 * delta, (n - k - 1) as f64 * delta);
                 let up = (head + kk) / (head + kk + (rest - nk).max(0.0)).max(f64::MIN_POSITIVE);
@@ -1276,8 +1267,7 @@ const SLOW_EDGE_FACTOR: f64 = 10.0;
 /// eigenvectors; carried into the residual of the bin's first column)
 /// exceeds [`SLOW_MODE_TOLERANCE`] of that residual `‖x₀ − x̂₀‖`. Later
 /// levels can shrink the residual further: [`HankelEngine`] compares the sum
-/// of these
-/// errors with the final `r_i` too.
+/// of these errors with the final `r_i` too.
 fn gram_slow_error(
     ops: &HankelOps,
     corr: &[Correction],
@@ -1503,6 +1493,16 @@ fn fit_bin(
     })
 }
 
+/// One pass of [`HankelEngine`]'s decomposition: the fitted levels, the
+/// requested residuals and components, and whether the Gram fits' slow-mode
+/// errors are too large against a residual.
+type Pass = (
+    Vec<Vec<FittedBin>>,
+    Vec<(usize, Vec<f64>)>,
+    Vec<(usize, Vec<Vec<f64>>)>,
+    bool,
+);
+
 impl TimeDelayMrdmd for HankelEngine {
     fn name(&self) -> &'static str {
         match self.options.mode {
@@ -1545,14 +1545,7 @@ impl TimeDelayMrdmd for HankelEngine {
         // `prior`: the first pass's levels, reused by the second as long as
         // no slow mode has been subtracted yet (their data are unchanged and
         // they have no slow modes to refit)
-        let pass = |force: bool,
-                    prior: Vec<Vec<FittedBin>>|
-         -> Result<(
-            Vec<Vec<FittedBin>>,
-            Vec<(usize, Vec<f64>)>,
-            Vec<(usize, Vec<Vec<f64>>)>,
-            bool,
-        )> {
+        let pass = |force: bool, prior: Vec<Vec<FittedBin>>| -> Result<Pass> {
             let mut unresolved = false;
             let mut corr: Vec<Correction> = Vec::new();
             let mut levels: Vec<Vec<FittedBin>> = Vec::with_capacity(max_level + 1);
@@ -1604,11 +1597,10 @@ impl TimeDelayMrdmd for HankelEngine {
                         cc.sub_rows(s, &upd);
                     }
                     let mut e_emb = Mat::<f64>::zeros(ops.ncols, f.ncols());
-                    for j in 0..f.ncols() {
-                        for i in 0..f.nrows() {
-                            e_emb[(c0 + i, j)] = f[(i, j)];
-                        }
-                    }
+                    e_emb
+                        .as_mut()
+                        .submatrix_mut(*c0, 0, f.nrows(), f.ncols())
+                        .copy_from(f);
                     new_corr.push(Correction {
                         e_off: *c0,
                         e: f.clone(),
