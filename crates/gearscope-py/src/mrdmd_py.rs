@@ -87,6 +87,7 @@ fn bin_dict<'py>(py: Python<'py>, b: &BinSummary) -> PyResult<Bound<'py, PyDict>
     d.set_item("start", b.start)?;
     d.set_item("len", b.len)?;
     d.set_item("rank", b.rank)?;
+    d.set_item("fit", b.fit.name())?;
     d.set_item("eigs", b.eigenvalues.clone().into_pyarray(py))?;
     d.set_item("slow_eigs", b.slow_eigenvalues().into_pyarray(py))?;
     d.set_item(
@@ -101,7 +102,8 @@ fn bin_dict<'py>(py: Python<'py>, b: &BinSummary) -> PyResult<Bound<'py, PyDict>
 
 /// Multi-resolution DMD of the snapshot matrix `x`, PyDMD `MrDMD` semantics.
 /// Returns `max_level`, `clamped_from`, `levels` (a list per level of bin
-/// dicts with `start`, `len`, `rank`, `eigs`, `slow_eigs`,
+/// dicts with `start`, `len`, `rank`, `fit` (how the bin was computed:
+/// `svd`, `gram`, `krylov`, `explicit`), `eigs`, `slow_eigs`,
 /// `slow_amplitudes`) and `reconstruction`.
 #[pyfunction(name = "mrdmd")]
 #[pyo3(signature = (x, svd_rank=0.0, max_level=2, max_cycles=1.0, exact=false))]

@@ -60,6 +60,34 @@ pub struct BinSummary {
     pub slow_amplitudes: Vec<c64>,
     /// The slow modes as columns (`(d+1) × slow.len()`), when requested.
     pub slow_modes: Option<Mat<c64>>,
+    /// How the bin's DMD was computed.
+    pub fit: Fit,
+}
+
+/// How a bin's DMD was computed (section 3.2 steps 1–3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fit {
+    /// The thin SVD of the materialised snapshots (the dense engine).
+    Svd,
+    /// The `hankel` engine from the bin's Gram matrix.
+    Gram,
+    /// The `hankel` engine's fast mode: block Krylov on the Gram operator.
+    Krylov,
+    /// The `hankel` engine from the bin's explicit data (QR, then the SVD of
+    /// `R`), where the Gram does not resolve the answer.
+    ExplicitData,
+}
+
+impl Fit {
+    /// A short name (`svd`, `gram`, `krylov`, `explicit`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Fit::Svd => "svd",
+            Fit::Gram => "gram",
+            Fit::Krylov => "krylov",
+            Fit::ExplicitData => "explicit",
+        }
+    }
 }
 
 impl BinSummary {
@@ -78,6 +106,7 @@ impl BinSummary {
                 let phi = b.dmd.modes();
                 Mat::from_fn(phi.nrows(), b.slow.len(), |r, c| phi[(r, b.slow[c])])
             }),
+            fit: Fit::Svd,
         }
     }
 

@@ -20,7 +20,7 @@ pub mod mrdmd;
 pub mod rank;
 
 pub use dmd::{Dmd, DmdOptions, ModeKind};
-pub use engine::{BinSummary, Decomposition, DenseEngine, Request, TimeDelayMrdmd};
+pub use engine::{BinSummary, Decomposition, DenseEngine, Fit, Request, TimeDelayMrdmd};
 pub use error::{Error, Result};
 pub use hankel::hankel;
 pub use hankel_engine::{HankelEngine, HankelMode, HankelOptions};

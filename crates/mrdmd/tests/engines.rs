@@ -10,7 +10,7 @@
 //! `√ε σ_1`.
 
 use mrdmd::{
-    c64, DenseEngine, HankelEngine, ModeKind, MrdmdOptions, Rank, Request, TimeDelayMrdmd,
+    c64, DenseEngine, Fit, HankelEngine, ModeKind, MrdmdOptions, Rank, Request, TimeDelayMrdmd,
 };
 
 /// SplitMix64 with Box–Muller: a seeded Gaussian stream.
@@ -269,6 +269,41 @@ fn low_noise_signals_match_dense() {
     // 30 on the project machine (the count depends on rounding only near
     // the 1e-7 cut)
     assert!(compared >= 28, "only {compared} well-conditioned cases");
+}
+
+/// Signals on a DC offset, a trend or a slow drift (a real accelerometer's
+/// bias, a warming sensor) put a large slow mode into level 0. The hankel
+/// engine must still match the dense engine; with a moderate offset it must
+/// do so from the level-0 Gram (refitting that bin from its explicit data
+/// costs `2 (d+1) L²` flops: minutes at paper scale), which it did not
+/// before the selective refits and the calibrated `10⁻⁹` tolerance.
+#[test]
+fn offset_and_drift_signals_match_dense() {
+    let n = 3000;
+    let base = gear_like(n, 21);
+    let opts = options(Rank::OptimalHardThreshold, ModeKind::Projected, 6);
+    for (name, offset, trend, keeps_gram) in [
+        ("offset 0.5", 0.5, 0.0, true),
+        ("offset 5", 5.0, 0.0, true),
+        ("offset 50", 50.0, 0.0, false),
+        ("offset 2, trend 3", 2.0, 3.0, false),
+    ] {
+        let y: Vec<f64> = base
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + offset + trend * i as f64 / n as f64)
+            .collect();
+        let what = format!("gear n={n} d=2000 {name}");
+        compare(&y, 2000, &opts, &Request::default(), &what);
+        let h = HankelEngine::default()
+            .decompose(&y, 2000, &opts, &Request::default())
+            .unwrap();
+        let level0 = &h.levels[0][0];
+        assert!(!level0.slow.is_empty(), "{what}: no level-0 slow mode");
+        if keeps_gram {
+            assert_eq!(level0.fit, Fit::Gram, "{what}: level 0 was refitted");
+        }
+    }
 }
 
 #[test]

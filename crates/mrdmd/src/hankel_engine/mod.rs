@@ -42,9 +42,10 @@
 //! the rank (`rank_is_resolved`), the slow-mode boundary and the slow
 //! reconstruction (`gram_slow_error`); where the Gram does not resolve
 //! them, the bin is fitted with SVD accuracy from its explicit data (QR,
-//! then the SVD of `R`: `solve_explicit`). A second pass does the same for
-//! every bin with slow modes when their summed errors are too large against
-//! a final residual.
+//! then the SVD of `R`: `solve_explicit`). When the Gram fits' summed
+//! errors are too large against a final residual, further passes refit the
+//! fewest and cheapest bins that bring the sum under the tolerance
+//! (`refits_needed`).
 //!
 //! # Memory
 //! One `L × L` Gram (the bin's) at a time, `N × (rank)` eigenvectors and
@@ -63,7 +64,7 @@ use faer::{c64, Mat, Side};
 use rayon::prelude::*;
 
 use crate::dmd::{eig_ln, eig_pow, eigen_unit_real_form, RealForm};
-use crate::engine::{validate, BinSummary, Decomposition, Request, TimeDelayMrdmd};
+use crate::engine::{validate, BinSummary, Decomposition, Fit, Request, TimeDelayMrdmd};
 use crate::error::{Error, Result};
 use crate::mrdmd::{array_split, effective_max_level, needed_bins, MrdmdOptions};
 use crate::{ModeKind, Rank};
@@ -1245,10 +1246,17 @@ fn rank_is_resolved(
     }
 }
 
-/// Estimated relative error of `r_0` above which a Gram fit with slow modes
-/// is redone from the bin's explicit data (the bound is `10⁻⁶`; the
-/// first-order estimates have been seen 10³ below the actual error).
-const SLOW_MODE_TOLERANCE: f64 = 1e-11;
+/// Estimated relative error of `r_0` above which Gram fits with slow modes
+/// are redone from their bins' explicit data. The bound is `10⁻⁶`.
+/// Calibration (720 random low-noise cases, noise `10⁻²`–`10⁻⁶`, six rank
+/// rules, against the dense engine): where the summed estimate stayed below
+/// `10⁻⁹` (100 cases) the actual difference was at most `8.4·10⁻¹⁰`; below
+/// `10⁻⁸` (160 cases) at most `1.5·10⁻⁹`; the largest actual/estimate ratio
+/// seen anywhere was 19. So `10⁻⁹` leaves a factor `10³` to the bound. At
+/// `10⁻¹¹` a signal on a DC offset refitted its level-0 bin for nothing
+/// (paper scale: minutes and gigabytes; the Gram fit was `2·10⁻¹²` from
+/// the dense engine on the medium one).
+const SLOW_MODE_TOLERANCE: f64 = 1e-9;
 
 /// Multiple of `Ã`'s estimated relative error kept between every
 /// eigenvalue's `|ln λ|` and the slow-mode boundary.
@@ -1379,22 +1387,29 @@ fn fit_bin(
         solve_explicit(ops, corr, &data, options, &trace)
     };
     let mut slow_error = 0.0;
-    let solved = match solve_by_gram(ops, corr, &data, options, (level, index), mode, &trace)? {
-        None => explicit("the Gram's eigenvalues do not resolve the rank")?,
-        Some(solved) => match solved.gram_error {
-            Some(delta) => {
-                let check = (delta, force_explicit_slow);
-                match gram_slow_error(ops, corr, &data, options, &solved, check) {
-                    Some(e) => {
-                        slow_error = e;
-                        solved
+    let (solved, fit) =
+        match solve_by_gram(ops, corr, &data, options, (level, index), mode, &trace)? {
+            None => (
+                explicit("the Gram's eigenvalues do not resolve the rank")?,
+                Fit::ExplicitData,
+            ),
+            Some(solved) => match solved.gram_error {
+                Some(delta) => {
+                    let check = (delta, force_explicit_slow);
+                    match gram_slow_error(ops, corr, &data, options, &solved, check) {
+                        Some(e) => {
+                            slow_error = e;
+                            (solved, Fit::Gram)
+                        }
+                        None => (
+                            explicit("the Gram does not resolve the slow modes")?,
+                            Fit::ExplicitData,
+                        ),
                     }
-                    None => explicit("the Gram does not resolve the slow modes")?,
                 }
-            }
-            None => solved,
-        },
-    };
+                None => (solved, Fit::Krylov),
+            },
+        };
     let Solved {
         v,
         sigma,
@@ -1416,6 +1431,7 @@ fn fit_bin(
                 slow: Vec::new(),
                 slow_amplitudes: Vec::new(),
                 slow_modes: want_modes.then(|| Mat::zeros(rows, 0)),
+                fit,
             },
             recon: Mat::zeros(ops.ncols, 0),
             slow_eigs: Vec::new(),
@@ -1485,6 +1501,7 @@ fn fit_bin(
             slow_amplitudes: slow.iter().map(|&k| amps[k]).collect(),
             slow,
             slow_modes,
+            fit,
         },
         recon,
         slow_eigs,
@@ -1493,15 +1510,52 @@ fn fit_bin(
     })
 }
 
-/// One pass of [`HankelEngine`]'s decomposition: the fitted levels, the
-/// requested residuals and components, and whether the Gram fits' slow-mode
-/// errors are too large against a residual.
+/// One pass of [`HankelEngine`]'s decomposition: the fitted levels and the
+/// requested residuals and components.
 type Pass = (
     Vec<Vec<FittedBin>>,
     Vec<(usize, Vec<f64>)>,
     Vec<(usize, Vec<Vec<f64>>)>,
-    bool,
 );
+
+/// The Gram-fitted bins to refit from explicit data so that, for every
+/// requested residual `r_i`, the summed estimated slow-reconstruction
+/// errors of the Gram fits containing snapshot `i` stay within
+/// [`SLOW_MODE_TOLERANCE`]` · ‖r_i‖`: where the sum exceeds it, bins are
+/// taken in order of error per refit cost (`∝ L²`, the QR of the bin's
+/// data) until what is left is at most half the tolerance (a refit changes
+/// the later levels' fits). Empty when every residual is resolved.
+fn refits_needed(
+    levels: &[Vec<FittedBin>],
+    residuals: &[(usize, Vec<f64>)],
+) -> Vec<(usize, usize)> {
+    let mut out: Vec<(usize, usize)> = Vec::new();
+    for (i, resid) in residuals {
+        let norm = resid.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let mut gram: Vec<&FittedBin> = levels
+            .iter()
+            .flatten()
+            .filter(|b| b.contains(*i) && b.slow_error > 0.0)
+            .collect();
+        let mut left: f64 = gram.iter().map(|b| b.slow_error).sum();
+        if !(left > SLOW_MODE_TOLERANCE * norm) {
+            continue;
+        }
+        let per_cost = |b: &FittedBin| b.slow_error / (b.summary.len as f64).powi(2);
+        gram.sort_by(|a, b| per_cost(b).total_cmp(&per_cost(a)));
+        for b in gram {
+            if !(left > 0.5 * SLOW_MODE_TOLERANCE * norm) {
+                break;
+            }
+            left -= b.slow_error;
+            let key = (b.summary.level, b.summary.index);
+            if !out.contains(&key) {
+                out.push(key);
+            }
+        }
+    }
+    out
+}
 
 impl TimeDelayMrdmd for HankelEngine {
     fn name(&self) -> &'static str {
@@ -1539,25 +1593,18 @@ impl TimeDelayMrdmd for HankelEngine {
         );
         let ops = HankelOps::new(signal, delay);
         // One pass fits every needed bin (the Gram where it resolves the
-        // bin). When the Gram fits' estimated slow-reconstruction errors are
-        // too large against a final residual, a second pass refits every
-        // bin with slow modes from its explicit data.
-        // `prior`: the first pass's levels, reused by the second as long as
-        // no slow mode has been subtracted yet (their data are unchanged and
-        // they have no slow modes to refit)
-        let pass = |force: bool, prior: Vec<Vec<FittedBin>>| -> Result<Pass> {
-            let mut unresolved = false;
+        // bin, `forced` bins from their explicit data). When the Gram fits'
+        // estimated slow-reconstruction errors are too large against a final
+        // residual, another pass refits the bins `refits_needed` names.
+        // `prior`: the previous pass's levels, reused below the first forced
+        // level (their data and decisions are unchanged)
+        let pass = |forced: &[(usize, usize)], prior: Vec<Vec<FittedBin>>| -> Result<Pass> {
+            let first_forced = forced.iter().map(|b| b.0).min().unwrap_or(max_level + 1);
             let mut corr: Vec<Correction> = Vec::new();
             let mut levels: Vec<Vec<FittedBin>> = Vec::with_capacity(max_level + 1);
             let mut prior = prior.into_iter();
             for l in 0..=max_level {
-                if let Some(bins) = prior.next() {
-                    if corr.is_empty() && bins.iter().all(|b| b.update.is_none()) {
-                        levels.push(bins);
-                        continue;
-                    }
-                    prior = Vec::new().into_iter();
-                }
+                let reused = prior.next().filter(|_| l < first_forced);
                 let todo: Vec<(usize, usize, usize, usize)> = all[l]
                     .iter()
                     .enumerate()
@@ -1566,20 +1613,24 @@ impl TimeDelayMrdmd for HankelEngine {
                     .collect();
                 // Large bins parallelise inside (faer, FFT columns); many small
                 // bins parallelise across bins.
-                let fitted: Vec<FittedBin> = todo
-                    .par_iter()
-                    .with_max_len(1)
-                    .map(|&b| {
-                        fit_bin(
-                            &ops,
-                            &corr,
-                            options,
-                            b,
-                            request.modes,
-                            (self.options.mode, force),
-                        )
-                    })
-                    .collect::<Result<_>>()?;
+                let fitted: Vec<FittedBin> = match reused {
+                    Some(bins) => bins,
+                    None => todo
+                        .par_iter()
+                        .with_max_len(1)
+                        .map(|&b| {
+                            let force = forced.contains(&(b.0, b.1));
+                            fit_bin(
+                                &ops,
+                                &corr,
+                                options,
+                                b,
+                                request.modes,
+                                (self.options.mode, force),
+                            )
+                        })
+                        .collect::<Result<_>>()?,
+                };
                 // apply the level's subtractions: update old Q's, add new pairs
                 let mut new_corr = Vec::new();
                 for fb in &fitted {
@@ -1639,28 +1690,32 @@ impl TimeDelayMrdmd for HankelEngine {
                 }
                 let rec = ops.h_mul(&g);
                 let resid: Vec<f64> = (0..=delay).map(|r| y[i + r] - rec[r]).collect();
-                // the Gram fits' slow-reconstruction errors against what is left
-                let error: f64 = levels
-                    .iter()
-                    .flatten()
-                    .filter(|b| b.contains(i))
-                    .map(|b| b.slow_error)
-                    .sum();
-                let norm = resid.iter().map(|v| v * v).sum::<f64>().sqrt();
-                unresolved |= error > SLOW_MODE_TOLERANCE * norm;
                 residuals.push((i, resid));
                 if request.components {
                     components.push((i, per_level));
                 }
             }
-            Ok((levels, residuals, components, unresolved))
+            Ok((levels, residuals, components))
         };
-        let (mut levels, mut residuals, mut components, unresolved) = pass(false, Vec::new())?;
-        if unresolved {
-            if trace_on() {
-                eprintln!("mrdmd trace: the Gram fits' slow modes do not resolve the residual; refitting them from explicit data");
+        let mut forced: Vec<(usize, usize)> = Vec::new();
+        let (mut levels, mut residuals, mut components) = pass(&forced, Vec::new())?;
+        loop {
+            let more = refits_needed(&levels, &residuals);
+            if more.is_empty() {
+                break;
             }
-            (levels, residuals, components, _) = pass(true, levels)?;
+            if trace_on() {
+                let list: Vec<String> = more
+                    .iter()
+                    .map(|(l, j)| format!("level {l} bin {j}"))
+                    .collect();
+                eprintln!(
+                    "mrdmd trace: the Gram fits' slow modes do not resolve the residual; refitting {} from explicit data",
+                    list.join(", ")
+                );
+            }
+            forced.extend(more);
+            (levels, residuals, components) = pass(&forced, levels)?;
         }
         let levels = levels
             .into_iter()
