@@ -73,18 +73,23 @@ pub enum Fit {
     Gram,
     /// The `hankel` engine's fast mode: block Krylov on the Gram operator.
     Krylov,
+    /// The `hankel` engine's Gram fit refined by Rayleigh–Ritz on the
+    /// explicit data in the Gram's subspace, where the Gram's own error
+    /// estimate is too large and the refit confirms the slow modes.
+    Refined,
     /// The `hankel` engine from the bin's explicit data (QR, then the SVD of
     /// `R`), where the Gram does not resolve the answer.
     ExplicitData,
 }
 
 impl Fit {
-    /// A short name (`svd`, `gram`, `krylov`, `explicit`).
+    /// A short name (`svd`, `gram`, `krylov`, `refined`, `explicit`).
     pub fn name(self) -> &'static str {
         match self {
             Fit::Svd => "svd",
             Fit::Gram => "gram",
             Fit::Krylov => "krylov",
+            Fit::Refined => "refined",
             Fit::ExplicitData => "explicit",
         }
     }

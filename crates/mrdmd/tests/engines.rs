@@ -273,20 +273,24 @@ fn low_noise_signals_match_dense() {
 
 /// Signals on a DC offset, a trend or a slow drift (a real accelerometer's
 /// bias, a warming sensor) put a large slow mode into level 0. The hankel
-/// engine must still match the dense engine; with a moderate offset it must
-/// do so from the level-0 Gram (refitting that bin from its explicit data
-/// costs `2 (d+1) L²` flops: minutes at paper scale), which it did not
-/// before the selective refits and the calibrated `10⁻⁹` tolerance.
+/// engine must still match the dense engine, and without refitting the
+/// level-0 bin from its explicit data (`2 (d+1) L²` flops and an `L × L`
+/// SVD: ten minutes at paper scale): from the level-0 Gram for moderate
+/// offsets (which it did not do before the selective refits and the
+/// calibrated `10⁻⁹` tolerance), at most refined in the Gram's subspace for
+/// a large offset and a trend (explicit before that refit existed).
 #[test]
 fn offset_and_drift_signals_match_dense() {
     let n = 3000;
     let base = gear_like(n, 21);
     let opts = options(Rank::OptimalHardThreshold, ModeKind::Projected, 6);
-    for (name, offset, trend, keeps_gram) in [
-        ("offset 0.5", 0.5, 0.0, true),
-        ("offset 5", 5.0, 0.0, true),
-        ("offset 50", 50.0, 0.0, false),
-        ("offset 2, trend 3", 2.0, 3.0, false),
+    let gram_only: &[Fit] = &[Fit::Gram];
+    let refined: &[Fit] = &[Fit::Gram, Fit::Refined];
+    for (name, offset, trend, allowed) in [
+        ("offset 0.5", 0.5, 0.0, gram_only),
+        ("offset 5", 5.0, 0.0, gram_only),
+        ("offset 50", 50.0, 0.0, refined),
+        ("offset 2, trend 3", 2.0, 3.0, refined),
     ] {
         let y: Vec<f64> = base
             .iter()
@@ -300,9 +304,11 @@ fn offset_and_drift_signals_match_dense() {
             .unwrap();
         let level0 = &h.levels[0][0];
         assert!(!level0.slow.is_empty(), "{what}: no level-0 slow mode");
-        if keeps_gram {
-            assert_eq!(level0.fit, Fit::Gram, "{what}: level 0 was refitted");
-        }
+        assert!(
+            allowed.contains(&level0.fit),
+            "{what}: level 0 fitted as {:?}",
+            level0.fit
+        );
     }
 }
 

@@ -1151,22 +1151,9 @@ fn solve_explicit(
         return Ok(Solved::without_modes(v, sigma, None));
     }
     let u = svd.U().subcols(0, r);
-    let mut yvs: Mat<f64> = ry * &v;
-    for k in 0..r {
-        let inv = 1.0 / sigma[k];
-        for i in 0..yvs.nrows() {
-            yvs[(i, k)] *= inv;
-        }
-    }
-    let atilde: Mat<f64> = u.transpose() * &yvs;
-    let (eigenvalues, w, rf) = eigen_unit_real_form(atilde.as_ref())?;
+    let yv: Mat<f64> = ry * &v;
     let x0 = r_full.as_ref().col(0);
-    let (sb, basis) = match options.dmd.modes {
-        ModeKind::Projected => (None, u),
-        ModeKind::Exact => (Some(yvs.transpose() * &yvs), yvs.as_ref()),
-    };
-    let bx: Vec<f64> = (0..r).map(|k| basis.col(k).transpose() * x0).collect();
-    let amps = amplitudes(sb.as_ref(), &bx, (&w, Some(&rf)), rows)?;
+    let (eigenvalues, w, amps) = dmd_in_factor(u, yv, &sigma, x0, options.dmd.modes, rows)?;
     trace.mark("Ã, its eigen-decomposition and the amplitudes");
     Ok(Solved {
         v,
@@ -1176,6 +1163,118 @@ fn solve_explicit(
         amps,
         gram_error: None,
     })
+}
+
+/// Steps 2–3 in the coordinates of a QR factor: with `X V = Q U Σ` (`U`
+/// orthonormal columns), `Ȳ V = Q yv` and `x₀ = Q x0`,
+/// `Ã = Uᵀ yv Σ⁻¹`; projected amplitudes from `Bᵀx₀ = Uᵀ x0`, exact ones
+/// from `B = yv Σ⁻¹` (`BᵀB`, `Bᵀx₀` are invariant under `Q`).
+fn dmd_in_factor(
+    u: faer::MatRef<'_, f64>,
+    mut yv: Mat<f64>,
+    sigma: &[f64],
+    x0: faer::ColRef<'_, f64>,
+    modes: ModeKind,
+    rows: usize,
+) -> Result<(Vec<c64>, Mat<c64>, Vec<c64>)> {
+    let r = sigma.len();
+    for (k, &s) in sigma.iter().enumerate() {
+        let inv = 1.0 / s;
+        for i in 0..yv.nrows() {
+            yv[(i, k)] *= inv;
+        }
+    }
+    let atilde: Mat<f64> = u.transpose() * &yv;
+    let (eigenvalues, w, rf) = eigen_unit_real_form(atilde.as_ref())?;
+    let (sb, basis) = match modes {
+        ModeKind::Projected => (None, u),
+        ModeKind::Exact => (Some(yv.transpose() * &yv), yv.as_ref()),
+    };
+    let bx: Vec<f64> = (0..r).map(|k| basis.col(k).transpose() * x0).collect();
+    let amps = amplitudes(sb.as_ref(), &bx, (&w, Some(&rf)), rows)?;
+    Ok((eigenvalues, w, amps))
+}
+
+/// A Gram fit refined in the Gram's own right singular subspace
+/// (Rayleigh–Ritz on the explicit data): the Gram fit's `V` (`nx × r`)
+/// spans the subspace; `Z = [X V, Ȳ V, x₀]` (`(d+1) × (2r+1)`, FFT
+/// products) is factored `Z = Q R` (Householder, `Q` never formed), and the
+/// SVD `R_xv = U_R Σ' W_Rᵀ` of its first `r` columns gives `X V W_R =
+/// (Q U_R) Σ'`: the singular triplets of `X` restricted to the subspace,
+/// with SVD accuracy, `V' = V W_R`. Then as [`solve_explicit`] with
+/// `R_y = R_yv W_R`. What the Gram fit gets wrong inside the subspace (its
+/// `Σ⁻¹`-weighted mixing, `δ/(σ_l σ_m)`) this does not; the subspace itself
+/// is the Gram's. `2 (d+1) (2r+1)²` flops instead of [`solve_explicit`]'s
+/// `2 (d+1) L²` and an `L × L` SVD.
+fn solve_in_gram_subspace(
+    ops: &HankelOps,
+    corr: &[Correction],
+    data: &BinData,
+    options: &MrdmdOptions,
+    gram: &Solved,
+) -> Result<Solved> {
+    let rows = ops.d + 1;
+    let nx = data.len - 1;
+    let r = gram.sigma.len();
+    let mut coef = Mat::<f64>::zeros(ops.ncols, 2 * r + 1);
+    coef.as_mut()
+        .subcols_mut(0, r)
+        .copy_from(data.embed(corr, ops.ncols, 0, &gram.v));
+    coef.as_mut()
+        .subcols_mut(r, r)
+        .copy_from(data.embed(corr, ops.ncols, 1, &gram.v));
+    coef.as_mut().subcols_mut(2 * r, 1).copy_from(data.embed(
+        corr,
+        ops.ncols,
+        0,
+        &unit_column(nx, 0),
+    ));
+    let rz = data_r(ops.h_mul_mat(&coef));
+    let svd = rz
+        .as_ref()
+        .subcols(0, r)
+        .thin_svd()
+        .map_err(|_| Error::NoConvergence("the SVD"))?;
+    let sigma: Vec<f64> = svd.S().column_vector().iter().copied().collect();
+    if sigma.iter().any(|&s| !(s > 0.0)) {
+        return Err(Error::NoConvergence("the refit in the Gram's subspace"));
+    }
+    let wr = svd.V();
+    let v: Mat<f64> = &gram.v * wr;
+    let yv: Mat<f64> = rz.as_ref().subcols(r, r) * wr;
+    let x0 = rz.as_ref().col(2 * r);
+    let (eigenvalues, w, amps) = dmd_in_factor(svd.U(), yv, &sigma, x0, options.dmd.modes, rows)?;
+    Ok(Solved {
+        v,
+        sigma,
+        eigenvalues,
+        w,
+        amps,
+        gram_error: None,
+    })
+}
+
+/// The slow reconstruction of bin column `j`, `H M_b[:, c0..] V Σ⁻¹
+/// Re(W_s Λ_s^j b_s)` (`(d+1)` values), of a fit with slow modes `slow`.
+fn slow_reconstruction(
+    ops: &HankelOps,
+    corr: &[Correction],
+    data: &BinData,
+    options: &MrdmdOptions,
+    solved: &Solved,
+    slow: &[usize],
+    j: usize,
+) -> Vec<f64> {
+    let r = solved.sigma.len();
+    let coef: Mat<f64> = Mat::from_fn(r, 1, |t, _| {
+        slow.iter()
+            .map(|&k| (solved.w[(t, k)] * solved.amps[k] * eig_pow(solved.eigenvalues[k], j)).re)
+            .sum::<f64>()
+            / solved.sigma[t]
+    });
+    let f: Mat<f64> = &solved.v * &coef;
+    let c0 = basis_column(options.dmd.modes);
+    ops.h_mul(data.embed(corr, ops.ncols, c0, &f).col_as_slice(0))
 }
 
 /// Factor of `ε √L ‖G‖` in the estimated absolute error of a bin Gram's
@@ -1262,10 +1361,33 @@ const SLOW_MODE_TOLERANCE: f64 = 1e-9;
 /// eigenvalue's `|ln λ|` and the slow-mode boundary.
 const SLOW_EDGE_FACTOR: f64 = 10.0;
 
+/// How far a later pass pushes a bin with slow modes past its Gram fit
+/// ([`refits_needed`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Force {
+    /// The Gram fit where its estimate resolves the slow modes.
+    No,
+    /// At least the refit in the Gram's subspace ([`solve_in_gram_subspace`]).
+    Refine,
+    /// The explicit data ([`solve_explicit`]).
+    Explicit,
+}
+
+/// What [`gram_slow_error`] finds of a Gram fit's slow modes.
+enum SlowCheck {
+    /// Resolved: the estimated absolute error of the slow reconstruction of
+    /// the bin's first column (`0` without slow modes).
+    Resolved(f64),
+    /// An eigenvalue within its error of the slow-mode boundary.
+    Boundary,
+    /// The estimated error exceeds the tolerance, or the bin is forced.
+    TooLarge,
+}
+
 /// The estimated absolute error of a Gram fit's slow reconstruction of the
-/// bin's first column (`0` without slow modes), or `None` when the Gram
-/// does not resolve the bin's slow modes (or `force` and there are slow
-/// modes). `δ` is the Gram's eigenvalue error; `Ã`'s entries and the
+/// bin's first column (`0` without slow modes), or why the Gram does not
+/// resolve the bin's slow modes (`TooLarge` also when `force` and there
+/// are slow modes). `δ` is the Gram's eigenvalue error; `Ã`'s entries and the
 /// retained triplets then carry relative errors up to `δ/(σ_l σ_m)`.
 /// Unresolved when an eigenvalue lies within `SLOW_EDGE_FACTOR` times its
 /// first-order error `δ (Σ_l |w_lk|/σ_l)²` of the slow-mode boundary
@@ -1283,10 +1405,10 @@ fn gram_slow_error(
     options: &MrdmdOptions,
     solved: &Solved,
     (delta, force): (f64, bool),
-) -> Option<f64> {
+) -> SlowCheck {
     let r = solved.sigma.len();
     if r == 0 {
-        return Some(0.0);
+        return SlowCheck::Resolved(0.0);
     }
     // first-order error of eigenvalue k: |w_kᴴ δÃ w_k| with
     // |δÃ_lm| ≤ δ/(σ_l σ_m), at most δ (Σ_l |w_lk|/σ_l)² (the typical
@@ -1301,24 +1423,18 @@ fn gram_slow_error(
     if (0..solved.eigenvalues.len()).any(|k| {
         (eig_ln(solved.eigenvalues[k]).norm() - edge).abs() <= SLOW_EDGE_FACTOR * weight(k)
     }) {
-        return None;
+        return SlowCheck::Boundary;
     }
     let slow = slow_indices(&solved.eigenvalues, options.max_cycles, data.len);
     if slow.is_empty() {
-        return Some(0.0);
+        return SlowCheck::Resolved(0.0);
     }
     // a slow mode's eigenvalue and amplitude through its left eigenvector
     // z_k (row k of W⁻¹, which can reach the smallest σ): first order
     // |δλ_k| ≤ δ (Σ_l |z_lk|/σ_l)(Σ_m |w_mk|/σ_m), and
     // |δb_k| ≤ δ Σ_l |z_lk| |c_l| / σ_l² relative to |b_k| (c = W b = Bᵀx₀,
     // whose entries carry the retained triplets' relative errors δ/σ_l²)
-    let sel = Mat::<c64>::from_fn(r, slow.len(), |i, c| {
-        c64::new(if i == slow[c] { 1.0 } else { 0.0 }, 0.0)
-    });
-    let z = faer::linalg::solvers::Solve::solve_transpose(&solved.w.partial_piv_lu(), &sel);
-    let c: Vec<c64> = (0..r)
-        .map(|l| (0..r).map(|j| solved.w[(l, j)] * solved.amps[j]).sum())
-        .collect();
+    let (z, c) = left_eigenvectors_and_coefficients(solved, &slow);
     let mut rel = 0.0f64;
     for (col, &k) in slow.iter().enumerate() {
         let (mut zs, mut ws, mut amp) = (0.0, 0.0, 0.0);
@@ -1333,25 +1449,101 @@ fn gram_slow_error(
         rel = rel.max(if e.is_finite() { e } else { f64::INFINITY });
     }
     if force || rel > SLOW_MODE_TOLERANCE {
-        return None;
+        return SlowCheck::TooLarge;
     }
     // x̂₀ = B Re(W_s b_s) (λ⁰ = 1), B = data columns c0.. times V Σ⁻¹
-    let nx = data.len - 1;
-    let c0 = basis_column(options.dmd.modes);
-    let coef: Mat<f64> = Mat::from_fn(r, 1, |t, _| {
-        slow.iter()
-            .map(|&k| (solved.w[(t, k)] * solved.amps[k]).re)
-            .sum::<f64>()
-            / solved.sigma[t]
+    let (x0, recon) = (
+        first_column(ops, corr, data),
+        slow_reconstruction(ops, corr, data, options, solved, &slow, 0),
+    );
+    let nres = l2_distance(&x0, &recon);
+    let nx0 = l2_distance(&x0, &vec![0.0; x0.len()]);
+    if rel * nx0 <= SLOW_MODE_TOLERANCE * nres {
+        SlowCheck::Resolved(rel * nx0)
+    } else {
+        SlowCheck::TooLarge
+    }
+}
+
+/// Whether [`solve_in_gram_subspace`] is worth trying before
+/// [`solve_explicit`] for a bin of `len` columns and rank `r`: its QR has
+/// `2r + 1` columns against `L` (and it needs no `L × L` SVD).
+fn subspace_refit_pays(len: usize, r: usize) -> bool {
+    len > 64 && 10 * (2 * r + 1) < 7 * len
+}
+
+/// The refit in the Gram's subspace ([`solve_in_gram_subspace`]) of a Gram
+/// fit whose estimated slow-mode error is too large, when it confirms the
+/// Gram fit: the slow-mode counts agree and the two fits' slow
+/// reconstructions (bin columns `0` and `L − 1`) differ by at most
+/// [`SLOW_MODE_TOLERANCE`] of the refit's first-column residual; `None`
+/// otherwise (then the caller takes [`solve_explicit`]). The difference
+/// measures what the Gram's error estimate bounds — its `Σ⁻¹`-weighted
+/// mixing inside the subspace, which the refit does not have — and is taken
+/// as the witness that the subspace, the Gram's too and perturbed by the
+/// same `δ/λ`, is good enough. The refit then counts as an SVD fit (no slow
+/// error for [`refits_needed`]: the explicit path would have the same
+/// rounding).
+fn confirm_in_gram_subspace(
+    ops: &HankelOps,
+    corr: &[Correction],
+    data: &BinData,
+    options: &MrdmdOptions,
+    gram: &Solved,
+) -> Option<Solved> {
+    let refit = solve_in_gram_subspace(ops, corr, data, options, gram).ok()?;
+    let slow_g = slow_indices(&gram.eigenvalues, options.max_cycles, data.len);
+    let slow_r = slow_indices(&refit.eigenvalues, options.max_cycles, data.len);
+    if slow_g.len() != slow_r.len() {
+        return None;
+    }
+    let at = |j: usize| {
+        (
+            slow_reconstruction(ops, corr, data, options, gram, &slow_g, j),
+            slow_reconstruction(ops, corr, data, options, &refit, &slow_r, j),
+        )
+    };
+    let (g0, r0) = at(0);
+    let (gl, rl) = at(data.len - 1);
+    let measured = l2_distance(&g0, &r0).max(l2_distance(&gl, &rl));
+    let x0 = first_column(ops, corr, data);
+    let nres = l2_distance(&x0, &r0);
+    let bound = SLOW_MODE_TOLERANCE * nres;
+    if trace_on() {
+        eprintln!(
+            "mrdmd trace: refit in the Gram's subspace ({} columns): slow reconstructions differ from the Gram fit's by {measured:.1e}, tolerance {bound:.1e}",
+            data.len
+        );
+    }
+    (measured <= bound).then_some(refit)
+}
+
+/// The left eigenvectors `z_k` of the slow modes (columns: rows `k` of
+/// `W⁻¹`) and `c = W b` (`= Bᵀx₀`).
+fn left_eigenvectors_and_coefficients(solved: &Solved, slow: &[usize]) -> (Mat<c64>, Vec<c64>) {
+    let r = solved.sigma.len();
+    let sel = Mat::<c64>::from_fn(r, slow.len(), |i, c| {
+        c64::new(if i == slow[c] { 1.0 } else { 0.0 }, 0.0)
     });
-    let f: Mat<f64> = &solved.v * &coef;
-    let recon = data.embed(corr, ops.ncols, c0, &f);
-    let x0 = data.embed(corr, ops.ncols, 0, &unit_column(nx, 0));
-    let resid: Vec<f64> = (0..ops.ncols).map(|i| x0[(i, 0)] - recon[(i, 0)]).collect();
-    let x0: Vec<f64> = (0..ops.ncols).map(|i| x0[(i, 0)]).collect();
-    let norm = |v: Vec<f64>| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let (nx0, nres) = (norm(ops.h_mul(&x0)), norm(ops.h_mul(&resid)));
-    (rel * nx0 <= SLOW_MODE_TOLERANCE * nres).then_some(rel * nx0)
+    let z = faer::linalg::solvers::Solve::solve_transpose(&solved.w.partial_piv_lu(), &sel);
+    let c: Vec<c64> = (0..r)
+        .map(|l| (0..r).map(|j| solved.w[(l, j)] * solved.amps[j]).sum())
+        .collect();
+    (z, c)
+}
+
+/// The bin's first data column `x₀ = H M_b e₀`.
+fn first_column(ops: &HankelOps, corr: &[Correction], data: &BinData) -> Vec<f64> {
+    let e0 = data.embed(corr, ops.ncols, 0, &unit_column(data.len - 1, 0));
+    ops.h_mul(e0.col_as_slice(0))
+}
+
+fn l2_distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// The slow modes: `|ln λ| < 2π max_cycles / L` (PyDMD's `mrDMD` rule).
@@ -1374,7 +1566,7 @@ fn fit_bin(
     options: &MrdmdOptions,
     (level, index, s, len): (usize, usize, usize, usize),
     want_modes: bool,
-    (mode, force_explicit_slow): (HankelMode, bool),
+    (mode, force): (HankelMode, Force),
 ) -> Result<FittedBin> {
     let trace = Trace::start(level, index, len);
     let data = BinData::new(corr, s, len);
@@ -1387,29 +1579,49 @@ fn fit_bin(
         solve_explicit(ops, corr, &data, options, &trace)
     };
     let mut slow_error = 0.0;
-    let (solved, fit) =
-        match solve_by_gram(ops, corr, &data, options, (level, index), mode, &trace)? {
-            None => (
-                explicit("the Gram's eigenvalues do not resolve the rank")?,
-                Fit::ExplicitData,
-            ),
-            Some(solved) => match solved.gram_error {
-                Some(delta) => {
-                    let check = (delta, force_explicit_slow);
-                    match gram_slow_error(ops, corr, &data, options, &solved, check) {
-                        Some(e) => {
-                            slow_error = e;
-                            (solved, Fit::Gram)
-                        }
-                        None => (
+    let gram = solve_by_gram(ops, corr, &data, options, (level, index), mode, &trace)?;
+    let (solved, fit) = match gram {
+        None => (
+            explicit("the Gram's eigenvalues do not resolve the rank")?,
+            Fit::ExplicitData,
+        ),
+        Some(solved) => match solved.gram_error {
+            None => (solved, Fit::Krylov),
+            Some(delta) => {
+                let check = (delta, force > Force::No);
+                match gram_slow_error(ops, corr, &data, options, &solved, check) {
+                    SlowCheck::Resolved(e) => {
+                        slow_error = e;
+                        (solved, Fit::Gram)
+                    }
+                    SlowCheck::Boundary => (
+                        explicit("an eigenvalue of Ã is within the Gram's error of the slow-mode boundary")?,
+                        Fit::ExplicitData,
+                    ),
+                    SlowCheck::TooLarge
+                        if force == Force::Explicit
+                            || !subspace_refit_pays(len, solved.sigma.len()) =>
+                    {
+                        (
                             explicit("the Gram does not resolve the slow modes")?,
                             Fit::ExplicitData,
-                        ),
+                        )
+                    }
+                    SlowCheck::TooLarge => {
+                        let refined = confirm_in_gram_subspace(ops, corr, &data, options, &solved);
+                        trace.mark("refit in the Gram's subspace");
+                        match refined {
+                            Some(refit) => (refit, Fit::Refined),
+                            None => (
+                                explicit("the refit in the Gram's subspace does not confirm the slow modes")?,
+                                Fit::ExplicitData,
+                            ),
+                        }
                     }
                 }
-                None => (solved, Fit::Krylov),
-            },
-        };
+            }
+        },
+    };
     let Solved {
         v,
         sigma,
@@ -1518,18 +1730,28 @@ type Pass = (
     Vec<(usize, Vec<Vec<f64>>)>,
 );
 
-/// The Gram-fitted bins to refit from explicit data so that, for every
-/// requested residual `r_i`, the summed estimated slow-reconstruction
-/// errors of the Gram fits containing snapshot `i` stay within
-/// [`SLOW_MODE_TOLERANCE`]` · ‖r_i‖`: where the sum exceeds it, bins are
-/// taken in order of error per refit cost (`∝ L²`, the QR of the bin's
-/// data) until what is left is at most half the tolerance (a refit changes
-/// the later levels' fits). Empty when every residual is resolved.
+/// The bins to push one step further (a Gram fit to the refit in its
+/// subspace where that pays, else to the explicit data; a refined fit to
+/// the explicit data) so that, for every requested residual `r_i`, the
+/// summed estimated slow-reconstruction errors of the fits containing
+/// snapshot `i` stay within [`SLOW_MODE_TOLERANCE`]` · ‖r_i‖`: where the
+/// sum exceeds it, bins are taken in order of error per cost of the next
+/// step (`∝ (2r+1)²` or `∝ L²`, the QR it needs) until what is left is at
+/// most half the tolerance (a refit changes the later levels' fits). Empty
+/// when every residual is resolved.
 fn refits_needed(
     levels: &[Vec<FittedBin>],
     residuals: &[(usize, Vec<f64>)],
-) -> Vec<(usize, usize)> {
-    let mut out: Vec<(usize, usize)> = Vec::new();
+) -> Vec<((usize, usize), Force)> {
+    let next = |b: &FittedBin| {
+        let (len, r) = (b.summary.len, b.summary.rank);
+        if b.summary.fit == Fit::Gram && subspace_refit_pays(len, r) {
+            (Force::Refine, ((2 * r + 1) as f64).powi(2))
+        } else {
+            (Force::Explicit, (len as f64).powi(2))
+        }
+    };
+    let mut out: Vec<((usize, usize), Force)> = Vec::new();
     for (i, resid) in residuals {
         let norm = resid.iter().map(|v| v * v).sum::<f64>().sqrt();
         let mut gram: Vec<&FittedBin> = levels
@@ -1541,7 +1763,7 @@ fn refits_needed(
         if !(left > SLOW_MODE_TOLERANCE * norm) {
             continue;
         }
-        let per_cost = |b: &FittedBin| b.slow_error / (b.summary.len as f64).powi(2);
+        let per_cost = |b: &FittedBin| b.slow_error / next(b).1;
         gram.sort_by(|a, b| per_cost(b).total_cmp(&per_cost(a)));
         for b in gram {
             if !(left > 0.5 * SLOW_MODE_TOLERANCE * norm) {
@@ -1549,8 +1771,8 @@ fn refits_needed(
             }
             left -= b.slow_error;
             let key = (b.summary.level, b.summary.index);
-            if !out.contains(&key) {
-                out.push(key);
+            if !out.iter().any(|(k, _)| *k == key) {
+                out.push((key, next(b).0));
             }
         }
     }
@@ -1598,8 +1820,10 @@ impl TimeDelayMrdmd for HankelEngine {
         // residual, another pass refits the bins `refits_needed` names.
         // `prior`: the previous pass's levels, reused below the first forced
         // level (their data and decisions are unchanged)
-        let pass = |forced: &[(usize, usize)], prior: Vec<Vec<FittedBin>>| -> Result<Pass> {
-            let first_forced = forced.iter().map(|b| b.0).min().unwrap_or(max_level + 1);
+        let pass = |forced: &[((usize, usize), Force)],
+                    prior: Vec<Vec<FittedBin>>|
+         -> Result<Pass> {
+            let first_forced = forced.iter().map(|b| b.0 .0).min().unwrap_or(max_level + 1);
             let mut corr: Vec<Correction> = Vec::new();
             let mut levels: Vec<Vec<FittedBin>> = Vec::with_capacity(max_level + 1);
             let mut prior = prior.into_iter();
@@ -1619,7 +1843,10 @@ impl TimeDelayMrdmd for HankelEngine {
                         .par_iter()
                         .with_max_len(1)
                         .map(|&b| {
-                            let force = forced.contains(&(b.0, b.1));
+                            let force = forced
+                                .iter()
+                                .find(|(k, _)| *k == (b.0, b.1))
+                                .map_or(Force::No, |f| f.1);
                             fit_bin(
                                 &ops,
                                 &corr,
@@ -1697,7 +1924,7 @@ impl TimeDelayMrdmd for HankelEngine {
             }
             Ok((levels, residuals, components))
         };
-        let mut forced: Vec<(usize, usize)> = Vec::new();
+        let mut forced: Vec<((usize, usize), Force)> = Vec::new();
         let (mut levels, mut residuals, mut components) = pass(&forced, Vec::new())?;
         loop {
             let more = refits_needed(&levels, &residuals);
@@ -1707,14 +1934,19 @@ impl TimeDelayMrdmd for HankelEngine {
             if trace_on() {
                 let list: Vec<String> = more
                     .iter()
-                    .map(|(l, j)| format!("level {l} bin {j}"))
+                    .map(|((l, j), f)| format!("level {l} bin {j} ({f:?})"))
                     .collect();
                 eprintln!(
-                    "mrdmd trace: the Gram fits' slow modes do not resolve the residual; refitting {} from explicit data",
+                    "mrdmd trace: the slow modes' errors do not resolve the residual; refitting {}",
                     list.join(", ")
                 );
             }
-            forced.extend(more);
+            for (key, f) in more {
+                match forced.iter_mut().find(|(k, _)| *k == key) {
+                    Some(old) => old.1 = old.1.max(f),
+                    None => forced.push((key, f)),
+                }
+            }
             (levels, residuals, components) = pass(&forced, levels)?;
         }
         let levels = levels
