@@ -224,10 +224,10 @@ def test_hankel_engine_matches_pydmd_at_low_noise(gs, name, factory, delay, max_
             assert got == len(ref.dmd_tree[level, 0].eigs), (engine, level)
 
 
-def _random_low_noise(seed):
+def _random_low_noise(seed, lowest=False):
     """The signals of one seed: two tones, a damped tone on a random offset
     and trend, a chirp with a tone; noise 1e-3, 1e-4, 1e-5 (1e-6 drawn for
-    the random stream, not returned); random delay."""
+    the random stream, returned only when `lowest`); random delay."""
     rng = np.random.default_rng(100 + seed)
     t = np.arange(900)
     for kind in range(3):
@@ -242,8 +242,58 @@ def _random_low_noise(seed):
                 y = np.sin(f1 * t + 2e-5 * t * t) + 0.3 * np.cos(f2 * t)
             y = y + noise * rng.standard_normal(900)
             d = int(rng.integers(300, 700))
-            if noise > 2e-6:
+            if noise > 2e-6 or lowest:
                 yield kind, noise, d, y
+
+
+@pytest.mark.parametrize(
+    "seed,kind,noise,rank", [(2, 0, 1e-6, 6), (1, 1, 1e-5, 20)]
+)
+def test_hankel_refit_refused_where_the_gram_subspace_is_unresolved(gs, seed, kind, noise, rank):
+    """Fixed ranks that cut a cluster of noise-level eigenvalues whose modes
+    turn slow: a refit in the Gram's subspace agrees with the Gram fit (both
+    share the subspace) yet misses PyDMD by 2e-3 and 2.5e-6 when accepted on
+    that agreement alone; the angle at the rank cut (0.6, 3.5 here) must send
+    these bins to the explicit data."""
+    case = [c for c in _random_low_noise(seed, lowest=True) if c[:2] == (kind, noise)]
+    (_, _, d, y), = case
+    X = hankel(y, d)
+    ref = pydmd_mrdmd(X, rank, 4)
+    r0 = pydmd_residual0(ref, X)
+    want = [len(ref.dmd_tree[level, 0].eigs) for level in range(ref.max_level + 1)]
+    dense = gs._core.time_delay_mrdmd(y, d, svd_rank=float(rank), max_level=4, engine="dense")
+    assert rel_l2(dense["residuals"][0], r0) < 1e-7
+    out = gs._core.time_delay_mrdmd(y, d, svd_rank=float(rank), max_level=4, engine="hankel")
+    assert [len(b[0]["slow_eigs"]) for b in out["levels"]] == want
+    assert rel_l2(out["residuals"][0], r0) < 1e-6
+
+
+@pytest.mark.parametrize(
+    "offset,trend,level0", [(30.0, 0.0, "any"), (-12.0, 15.0, "svd-free"), (4.0, -8.0, "svd-free")]
+)
+def test_hankel_engine_on_offsets_and_trends(gs, offset, trend, level0):
+    """Two tones on a large offset and trend (a sensor's bias and drift):
+    level 0 has slow modes carrying most of the energy. The hankel engine
+    must match PyDMD, and for two of the signals without fitting level 0
+    from its explicit data (a Gram fit or a refit in the Gram's subspace;
+    at paper scale the explicit fit took 605 s). With offset 30 the rank
+    cut's angle (2.2e-2) is above the refit's limit and level 0 takes the
+    explicit data."""
+    rng = np.random.default_rng(7)
+    t = np.arange(1500)
+    y = offset + trend * t / t.size + np.cos(0.037 * t) + 0.4 * np.cos(0.151 * t + 1.0)
+    y = y + 1e-3 * rng.standard_normal(t.size)
+    d = 1000
+    X = hankel(y, d)
+    ref = pydmd_mrdmd(X, 0, 4)
+    r0 = pydmd_residual0(ref, X)
+    want = [len(ref.dmd_tree[level, 0].eigs) for level in range(ref.max_level + 1)]
+    out = gs._core.time_delay_mrdmd(y, d, svd_rank=0.0, max_level=4, engine="hankel")
+    assert [len(b[0]["slow_eigs"]) for b in out["levels"]] == want
+    assert want[0] > 0
+    assert rel_l2(out["residuals"][0], r0) < 1e-6
+    if level0 == "svd-free":
+        assert out["levels"][0][0]["fit"] in ("gram", "refined"), out["levels"][0][0]["fit"]
 
 
 @pytest.mark.parametrize("seed", [0, 4])

@@ -103,7 +103,7 @@ fn bin_dict<'py>(py: Python<'py>, b: &BinSummary) -> PyResult<Bound<'py, PyDict>
 /// Multi-resolution DMD of the snapshot matrix `x`, PyDMD `MrDMD` semantics.
 /// Returns `max_level`, `clamped_from`, `levels` (a list per level of bin
 /// dicts with `start`, `len`, `rank`, `fit` (how the bin was computed:
-/// `svd`, `gram`, `krylov`, `explicit`), `eigs`, `slow_eigs`,
+/// `svd`, `gram`, `krylov`, `refined`, `explicit`), `eigs`, `slow_eigs`,
 /// `slow_amplitudes`) and `reconstruction`.
 #[pyfunction(name = "mrdmd")]
 #[pyo3(signature = (x, svd_rank=0.0, max_level=2, max_cycles=1.0, exact=false))]

@@ -41,8 +41,12 @@
 //! against the estimated eigenvalue error `δ` (`gram_eigenvalue_error`):
 //! the rank (`rank_is_resolved`), the slow-mode boundary and the slow
 //! reconstruction (`gram_slow_error`); where the Gram does not resolve
-//! them, the bin is fitted with SVD accuracy from its explicit data (QR,
-//! then the SVD of `R`: `solve_explicit`). When the Gram fits' summed
+//! the slow reconstruction, it is first refitted by Rayleigh–Ritz on the
+//! explicit data in the Gram's own subspace (`solve_in_gram_subspace`,
+//! accepted when it agrees with the Gram fit: `confirm_in_gram_subspace`);
+//! otherwise, and where the rank or the slow-mode boundary is unresolved,
+//! the bin is fitted with SVD accuracy from its explicit data (QR, then the
+//! SVD of `R`: `solve_explicit`). When the Gram fits' summed
 //! errors are too large against a final residual, further passes refit the
 //! fewest and cheapest bins that bring the sum under the tolerance
 //! (`refits_needed`).
@@ -950,6 +954,9 @@ struct Solved {
     amps: Vec<c64>,
     /// From the Gram: the estimated absolute error of its eigenvalues.
     gram_error: Option<f64>,
+    /// From the Gram: its largest eigenvalue not retained, `λ_{r+1}` (`0`
+    /// when every one is).
+    next_eigenvalue: f64,
 }
 
 impl Solved {
@@ -962,6 +969,7 @@ impl Solved {
             w: Mat::zeros(0, 0),
             amps: Vec::new(),
             gram_error,
+            next_eigenvalue: 0.0,
         }
     }
 }
@@ -1009,6 +1017,7 @@ fn solve_by_gram(
     };
     // the Gram's eigenvalue error, when the exact path ran
     let mut resolution: Option<f64> = None;
+    let mut next_eigenvalue = 0.0;
     let (r, sigma, v) = match fast {
         Some(t) => t,
         None => {
@@ -1021,6 +1030,7 @@ fn solve_by_gram(
                 let vals = &vals[..n_sigma];
                 let sigma: Vec<f64> = vals.iter().map(|&l| l.max(0.0).sqrt()).collect();
                 chosen = retained_rank(&rank_rule, &sigma, rows, nx);
+                next_eigenvalue = vals.get(chosen).map_or(0.0, |l| l.max(0.0));
                 let delta = gram_eigenvalue_error(vals[0], removed, nx);
                 resolution = Some(delta);
                 resolved = rank_is_resolved(&rank_rule, vals, rows, nx, delta, chosen);
@@ -1089,6 +1099,7 @@ fn solve_by_gram(
         w,
         amps,
         gram_error: resolution,
+        next_eigenvalue,
     }))
 }
 
@@ -1162,6 +1173,7 @@ fn solve_explicit(
         w,
         amps,
         gram_error: None,
+        next_eigenvalue: 0.0,
     })
 }
 
@@ -1251,6 +1263,7 @@ fn solve_in_gram_subspace(
         w,
         amps,
         gram_error: None,
+        next_eigenvalue: 0.0,
     })
 }
 
@@ -1476,14 +1489,14 @@ fn subspace_refit_pays(len: usize, r: usize) -> bool {
 /// fit whose estimated slow-mode error is too large, when it confirms the
 /// Gram fit: the slow-mode counts agree and the two fits' slow
 /// reconstructions (bin columns `0` and `L − 1`) differ by at most
-/// [`SLOW_MODE_TOLERANCE`] of the refit's first-column residual; `None`
-/// otherwise (then the caller takes [`solve_explicit`]). The difference
-/// measures what the Gram's error estimate bounds — its `Σ⁻¹`-weighted
-/// mixing inside the subspace, which the refit does not have — and is taken
-/// as the witness that the subspace, the Gram's too and perturbed by the
-/// same `δ/λ`, is good enough. The refit then counts as an SVD fit (no slow
-/// error for [`refits_needed`]: the explicit path would have the same
-/// rounding).
+/// [`SLOW_MODE_TOLERANCE`] of the refit's first-column residual, and the
+/// Gram resolves its subspace at the rank cut ([`gram_cut_angle`] at most
+/// [`CUT_ANGLE_LIMIT`]); `None` otherwise (then the caller takes
+/// [`solve_explicit`]). The difference measures what the Gram's error
+/// estimate bounds — its `Σ⁻¹`-weighted mixing inside the subspace, which
+/// the refit does not have; the angle, what the refit shares with the Gram
+/// fit. The refit then counts as an SVD fit (no slow error for
+/// [`refits_needed`]: the explicit path would have the same rounding).
 fn confirm_in_gram_subspace(
     ops: &HankelOps,
     corr: &[Correction],
@@ -1509,14 +1522,38 @@ fn confirm_in_gram_subspace(
     let x0 = first_column(ops, corr, data);
     let nres = l2_distance(&x0, &r0);
     let bound = SLOW_MODE_TOLERANCE * nres;
+    let angle = gram_cut_angle(gram);
     if trace_on() {
         eprintln!(
-            "mrdmd trace: refit in the Gram's subspace ({} columns): slow reconstructions differ from the Gram fit's by {measured:.1e}, tolerance {bound:.1e}",
+            "mrdmd trace: refit in the Gram's subspace ({} columns): slow reconstructions differ from the Gram fit's by {measured:.1e} (tolerance {bound:.1e}), angle at the rank cut {angle:.1e} (limit {CUT_ANGLE_LIMIT:.0e})",
             data.len
         );
     }
-    (measured <= bound).then_some(refit)
+    (measured <= bound && angle <= CUT_ANGLE_LIMIT).then_some(refit)
 }
+
+/// Largest angle by which the Gram's eigenvalue error `δ` can turn a
+/// retained direction towards the discarded ones (Davis–Kahan):
+/// `δ/(σ_r² − λ_{r+1})`, infinite when the gap is not positive.
+fn gram_cut_angle(gram: &Solved) -> f64 {
+    let (Some(delta), Some(&s)) = (gram.gram_error, gram.sigma.last()) else {
+        return f64::INFINITY;
+    };
+    let gap = s * s - gram.next_eigenvalue;
+    if gap > 0.0 {
+        delta / gap
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Largest [`gram_cut_angle`] at which a refit in the Gram's subspace is
+/// trusted. Measured (randomised low-noise cases and signals on offsets and
+/// trends): where a refit confirmed the Gram fit but missed the dense
+/// engine by `10⁻⁸`–`10⁻³` (a fixed rank cutting a cluster of noise-level
+/// eigenvalues), the angle was 0.6 and 3.5; where refits matched, up to
+/// `6·10⁻⁴`.
+const CUT_ANGLE_LIMIT: f64 = 1e-2;
 
 /// The left eigenvectors `z_k` of the slow modes (columns: rows `k` of
 /// `W⁻¹`) and `c = W b` (`= Bᵀx₀`).
