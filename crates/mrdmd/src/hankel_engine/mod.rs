@@ -960,6 +960,24 @@ struct Solved {
 }
 
 impl Solved {
+    /// A fit from explicit data (no Gram error): `dmd` is
+    /// `(eigenvalues, W, amplitudes)`.
+    fn with_svd_accuracy(
+        v: Mat<f64>,
+        sigma: Vec<f64>,
+        (eigenvalues, w, amps): (Vec<c64>, Mat<c64>, Vec<c64>),
+    ) -> Solved {
+        Solved {
+            v,
+            sigma,
+            eigenvalues,
+            w,
+            amps,
+            gram_error: None,
+            next_eigenvalue: 0.0,
+        }
+    }
+
     /// A fit that retains no mode (rank 0).
     fn without_modes(v: Mat<f64>, sigma: Vec<f64>, gram_error: Option<f64>) -> Solved {
         Solved {
@@ -1164,17 +1182,9 @@ fn solve_explicit(
     let u = svd.U().subcols(0, r);
     let yv: Mat<f64> = ry * &v;
     let x0 = r_full.as_ref().col(0);
-    let (eigenvalues, w, amps) = dmd_in_factor(u, yv, &sigma, x0, options.dmd.modes, rows)?;
+    let dmd = dmd_in_factor(u, yv, &sigma, x0, options.dmd.modes, rows)?;
     trace.mark("Ã, its eigen-decomposition and the amplitudes");
-    Ok(Solved {
-        v,
-        sigma,
-        eigenvalues,
-        w,
-        amps,
-        gram_error: None,
-        next_eigenvalue: 0.0,
-    })
+    Ok(Solved::with_svd_accuracy(v, sigma, dmd))
 }
 
 /// Steps 2–3 in the coordinates of a QR factor: with `X V = Q U Σ` (`U`
@@ -1255,16 +1265,8 @@ fn solve_in_gram_subspace(
     let v: Mat<f64> = &gram.v * wr;
     let yv: Mat<f64> = rz.as_ref().subcols(r, r) * wr;
     let x0 = rz.as_ref().col(2 * r);
-    let (eigenvalues, w, amps) = dmd_in_factor(svd.U(), yv, &sigma, x0, options.dmd.modes, rows)?;
-    Ok(Solved {
-        v,
-        sigma,
-        eigenvalues,
-        w,
-        amps,
-        gram_error: None,
-        next_eigenvalue: 0.0,
-    })
+    let dmd = dmd_in_factor(svd.U(), yv, &sigma, x0, options.dmd.modes, rows)?;
+    Ok(Solved::with_svd_accuracy(v, sigma, dmd))
 }
 
 /// The slow reconstruction of bin column `j`, `H M_b[:, c0..] V Σ⁻¹
