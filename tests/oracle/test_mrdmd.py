@@ -224,6 +224,13 @@ def test_hankel_engine_matches_pydmd_at_low_noise(gs, name, factory, delay, max_
             assert got == len(ref.dmd_tree[level, 0].eigs), (engine, level)
 
 
+def _pydmd_r0_and_slow_counts(X, rank, max_level=4):
+    """PyDMD's r_0 and the slow-mode count of each level's first bin."""
+    ref = pydmd_mrdmd(X, rank, max_level)
+    want = [len(ref.dmd_tree[level, 0].eigs) for level in range(ref.max_level + 1)]
+    return pydmd_residual0(ref, X), want
+
+
 def _random_low_noise(seed, lowest=False):
     """The signals of one seed: two tones, a damped tone on a random offset
     and trend, a chirp with a tone; noise 1e-3, 1e-4, 1e-5 (1e-6 drawn for
@@ -258,9 +265,7 @@ def test_hankel_refit_refused_where_the_gram_subspace_is_unresolved(gs, seed, ki
     case = [c for c in _random_low_noise(seed, lowest=True) if c[:2] == (kind, noise)]
     (_, _, d, y), = case
     X = hankel(y, d)
-    ref = pydmd_mrdmd(X, rank, 4)
-    r0 = pydmd_residual0(ref, X)
-    want = [len(ref.dmd_tree[level, 0].eigs) for level in range(ref.max_level + 1)]
+    r0, want = _pydmd_r0_and_slow_counts(X, rank)
     dense = gs._core.time_delay_mrdmd(y, d, svd_rank=float(rank), max_level=4, engine="dense")
     assert rel_l2(dense["residuals"][0], r0) < 1e-7
     out = gs._core.time_delay_mrdmd(y, d, svd_rank=float(rank), max_level=4, engine="hankel")
@@ -285,9 +290,7 @@ def test_hankel_engine_on_offsets_and_trends(gs, offset, trend, level0):
     y = y + 1e-3 * rng.standard_normal(t.size)
     d = 1000
     X = hankel(y, d)
-    ref = pydmd_mrdmd(X, 0, 4)
-    r0 = pydmd_residual0(ref, X)
-    want = [len(ref.dmd_tree[level, 0].eigs) for level in range(ref.max_level + 1)]
+    r0, want = _pydmd_r0_and_slow_counts(X, 0)
     out = gs._core.time_delay_mrdmd(y, d, svd_rank=0.0, max_level=4, engine="hankel")
     assert [len(b[0]["slow_eigs"]) for b in out["levels"]] == want
     assert want[0] > 0
@@ -308,9 +311,7 @@ def test_hankel_engine_on_random_low_noise_signals(gs, seed):
     for kind, noise, d, y in _random_low_noise(seed):
         X = hankel(y, d)
         for rank in [0, 0.99, 0.9999, 6, 20, -1]:
-            ref = pydmd_mrdmd(X, rank, 4)
-            r0 = pydmd_residual0(ref, X)
-            want = [len(ref.dmd_tree[level, 0].eigs) for level in range(ref.max_level + 1)]
+            r0, want = _pydmd_r0_and_slow_counts(X, rank)
             dense = gs._core.time_delay_mrdmd(y, d, svd_rank=float(rank), max_level=4, engine="dense")
             slow = [len(b[0]["slow_eigs"]) for b in dense["levels"]]
             if rel_l2(dense["residuals"][0], r0) > 1e-7 or slow != want:

@@ -1472,7 +1472,7 @@ fn gram_slow_error(
         slow_reconstruction(ops, corr, data, options, solved, &slow, 0),
     );
     let nres = l2_distance(&x0, &recon);
-    let nx0 = l2_distance(&x0, &vec![0.0; x0.len()]);
+    let nx0 = l2_norm(&x0);
     if rel * nx0 <= SLOW_MODE_TOLERANCE * nres {
         SlowCheck::Resolved(rel * nx0)
     } else {
@@ -1575,6 +1575,10 @@ fn left_eigenvectors_and_coefficients(solved: &Solved, slow: &[usize]) -> (Mat<c
 fn first_column(ops: &HankelOps, corr: &[Correction], data: &BinData) -> Vec<f64> {
     let e0 = data.embed(corr, ops.ncols, 0, &unit_column(data.len - 1, 0));
     ops.h_mul(e0.col_as_slice(0))
+}
+
+fn l2_norm(a: &[f64]) -> f64 {
+    a.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
 fn l2_distance(a: &[f64], b: &[f64]) -> f64 {
@@ -1769,22 +1773,23 @@ type Pass = (
     Vec<(usize, Vec<Vec<f64>>)>,
 );
 
-/// The bins to push one step further (a Gram fit to the refit in its
-/// subspace where that pays, else to the explicit data; a refined fit to
-/// the explicit data) so that, for every requested residual `r_i`, the
-/// summed estimated slow-reconstruction errors of the fits containing
-/// snapshot `i` stay within [`SLOW_MODE_TOLERANCE`]` · ‖r_i‖`: where the
-/// sum exceeds it, bins are taken in order of error per cost of the next
-/// step (`∝ (2r+1)²` or `∝ L²`, the QR it needs) until what is left is at
-/// most half the tolerance (a refit changes the later levels' fits). Empty
-/// when every residual is resolved.
+/// The Gram fits to push one step further (to the refit in their subspace
+/// where that pays, else to the explicit data) so that, for every requested
+/// residual `r_i`, the summed estimated slow-reconstruction errors of the
+/// fits containing snapshot `i` stay within
+/// [`SLOW_MODE_TOLERANCE`]` · ‖r_i‖`: where the sum exceeds it, bins are
+/// taken in order of error per cost of the step (`∝ (2r+1)²` or `∝ L²`,
+/// the QR it needs) until what is left is at most half the tolerance (a
+/// refit changes the later levels' fits). Only accepted Gram fits carry a
+/// slow error, and a forced bin is never one, so the bins named are never
+/// forced already. Empty when every residual is resolved.
 fn refits_needed(
     levels: &[Vec<FittedBin>],
     residuals: &[(usize, Vec<f64>)],
 ) -> Vec<((usize, usize), Force)> {
     let next = |b: &FittedBin| {
         let (len, r) = (b.summary.len, b.summary.rank);
-        if b.summary.fit == Fit::Gram && subspace_refit_pays(len, r) {
+        if subspace_refit_pays(len, r) {
             (Force::Refine, ((2 * r + 1) as f64).powi(2))
         } else {
             (Force::Explicit, (len as f64).powi(2))
@@ -1792,7 +1797,7 @@ fn refits_needed(
     };
     let mut out: Vec<((usize, usize), Force)> = Vec::new();
     for (i, resid) in residuals {
-        let norm = resid.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let norm = l2_norm(resid);
         let mut gram: Vec<&FittedBin> = levels
             .iter()
             .flatten()
@@ -1980,12 +1985,7 @@ impl TimeDelayMrdmd for HankelEngine {
                     list.join(", ")
                 );
             }
-            for (key, f) in more {
-                match forced.iter_mut().find(|(k, _)| *k == key) {
-                    Some(old) => old.1 = old.1.max(f),
-                    None => forced.push((key, f)),
-                }
-            }
+            forced.extend(more);
             (levels, residuals, components) = pass(&forced, levels)?;
         }
         let levels = levels
