@@ -1390,6 +1390,8 @@ impl TwoStage {
     }
 
     /// `z ← Q₁ Q₂ z` (`z`: eigenvectors of `T` as columns → those of `A`).
+    /// Negligible entries are set to zero first and between the stages
+    /// ([`flush_negligible`]).
     pub(crate) fn apply_q(&self, mut z: MatMut<'_, f64>, par: Par) {
         let n = z.nrows();
         let r = z.ncols();
@@ -1397,6 +1399,7 @@ impl TwoStage {
             return;
         }
         let t0 = std::time::Instant::now();
+        flush_negligible(z.rb_mut());
         // stage 2, reverse order, parallel over blocks of columns (row-major
         // copy of each block so that a reflector touches one contiguous piece)
         let blocks = q2_blocks(r);
@@ -1414,7 +1417,31 @@ impl TwoStage {
                 t0.elapsed().as_secs_f64()
             );
         }
+        flush_negligible(z.rb_mut());
         self.apply_q1(z, par);
+    }
+}
+
+/// Magnitude below which an entry of a unit vector is set to zero before a
+/// back-transformation ([`flush_negligible`]).
+const NEGLIGIBLE: f64 = 1e-280;
+
+/// Sets the entries of `z` (unit columns) below [`NEGLIGIBLE`] to zero.
+/// Eigenvectors of a tridiagonal matrix are often localised, their entries
+/// decaying exponentially away from the support into subnormal numbers
+/// (medium benchmark: 59 000 of the 279 000 entries of one column block),
+/// and arithmetic on subnormals is slow on many x86 cores (on an Intel
+/// Xeon VM the stage-2 back-transformation of the medium benchmark took
+/// 3.5 s with them and 0.06 s without; `r_0` bit-identical). An entry of
+/// `10⁻²⁸⁰` changes no product by more than that; LAPACK's MRRR likewise
+/// truncates a vector's support where its entries are negligible.
+fn flush_negligible(mut z: MatMut<'_, f64>) {
+    for j in 0..z.ncols() {
+        for x in z.rb_mut().col_mut(j).iter_mut() {
+            if x.abs() < NEGLIGIBLE {
+                *x = 0.0;
+            }
+        }
     }
 }
 
