@@ -64,7 +64,7 @@ pub(crate) mod symeig;
 pub(crate) mod two_stage;
 
 use faer::linalg::matmul::triangular::BlockStructure;
-use faer::{c64, Mat, Side};
+use faer::{c64, Mat, MatRef, Side};
 use rayon::prelude::*;
 
 use crate::dmd::{eig_ln, eig_pow, eigen_unit_real_form, RealForm};
@@ -155,6 +155,13 @@ struct Correction {
     q: Mat<f64>,
     /// `HᵀH E_c` (`N × k_c`).
     r: Mat<f64>,
+    /// `H E_c` in row space (`(d+1) × k_c`). For a fit with SVD accuracy
+    /// not an FFT product of `E_c` but its modes `Q B W_s` plus the earlier
+    /// corrections' share (see [`FittedBin::row_recon`]), so that no bin's
+    /// data is formed from `H E_c` by FFT, whose rounding is relative to
+    /// `‖y‖ ‖E_c‖`: `E_c = V Σ⁻¹ W_s b_s` reaches the smallest retained `σ`
+    /// (at noise `10⁻⁶`, `‖y‖ ‖E_c‖ ≈ 1.4·10⁴ ‖H E_c‖`).
+    he: Mat<f64>,
 }
 
 impl Correction {
@@ -215,25 +222,81 @@ struct FittedBin {
     update: Option<(Mat<f64>, Mat<f64>, usize)>,
     /// Estimated absolute error of the slow reconstruction (Gram fits).
     slow_error: f64,
+    /// For a fit with SVD accuracy, the slow reconstruction's factor in row
+    /// space, `Q B [Re(W_s b_s), −Im(W_s b_s)]` (`(d+1) × 2q`): bin column
+    /// `j` of the slow reconstruction is `row_recon · [Re λ^j; Im λ^j]`,
+    /// accurate to `ε` of the bin's data where `H recon` is accurate to
+    /// `ε ‖y‖ ‖recon‖`.
+    row_recon: Option<Mat<f64>>,
 }
 
 impl FittedBin {
     fn contains(&self, i: usize) -> bool {
         i >= self.summary.start && i < self.summary.start + self.summary.len
     }
+    /// `[Re λ^j; Im λ^j]` of the slow modes for global column `i`.
+    fn dynamics(&self, i: usize) -> Vec<f64> {
+        let j = i - self.summary.start;
+        let p: Vec<c64> = self.slow_eigs.iter().map(|&l| eig_pow(l, j)).collect();
+        p.iter()
+            .map(|z| z.re)
+            .chain(p.iter().map(|z| z.im))
+            .collect()
+    }
     /// `recon · [Re λ^j; Im λ^j]` for global column `i` (in the bin).
     fn coefficients(&self, i: usize) -> Vec<f64> {
-        let j = i - self.summary.start;
-        let q = self.slow_eigs.len();
-        let mut out = vec![0.0; self.recon.nrows()];
-        for (c, &l) in self.slow_eigs.iter().enumerate() {
-            let p = eig_pow(l, j);
-            for (row, o) in out.iter_mut().enumerate() {
-                *o += self.recon[(row, c)] * p.re + self.recon[(row, q + c)] * p.im;
-            }
+        mat_vec(&self.recon, &self.dynamics(i))
+    }
+    /// The slow reconstruction at global column `i` (in the bin): from
+    /// [`FittedBin::row_recon`] where the fit has it, else `H ·`
+    /// [`FittedBin::coefficients`].
+    fn slow_reconstruction_at(&self, ops: &HankelOps, i: usize) -> Vec<f64> {
+        match &self.row_recon {
+            Some(a) => mat_vec(a, &self.dynamics(i)),
+            None => ops.h_mul(&self.coefficients(i)),
         }
+    }
+}
+
+/// The orthogonal factor `Q` (`m × m`) of a Householder QR, kept as its
+/// reflectors (faer's blocked basis and coefficients).
+struct HouseholderQ {
+    basis: Mat<f64>,
+    coeff: Mat<f64>,
+}
+
+impl HouseholderQ {
+    /// `Q [A; 0]` for `A` with at most `min(m, L)` rows (`m × A.ncols()`).
+    fn apply(&self, a: MatRef<'_, f64>) -> Mat<f64> {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::linalg::householder;
+        let m = self.basis.nrows();
+        let mut out = Mat::<f64>::zeros(m, a.ncols());
+        out.as_mut().subrows_mut(0, a.nrows()).copy_from(a);
+        let mut buf = MemBuffer::new(
+            householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(
+                m,
+                self.coeff.nrows(),
+                a.ncols(),
+            ),
+        );
+        householder::apply_block_householder_sequence_on_the_left_in_place_with_conj(
+            self.basis.as_ref(),
+            self.coeff.as_ref(),
+            faer::Conj::No,
+            out.as_mut(),
+            faer::get_global_parallelism(),
+            MemStack::new(&mut buf),
+        );
         out
     }
+}
+
+/// A fit's modes' basis `B` in the coordinates of a QR factor of its data:
+/// the modes are `Q B W` (`B`: `min(m, L) × r`).
+struct RowSpace {
+    q: HouseholderQ,
+    basis: Mat<f64>,
 }
 
 /// The data of one bin: `M_b = S_b − E Qᵀ` restricted to the bin.
@@ -300,25 +363,14 @@ impl BinData {
     }
 
     /// The bin's data `H M_b` (`(d+1) × len`): the plain Hankel columns
-    /// minus `(H E) Q_bᵀ` of the overlapping corrections (FFT products).
+    /// minus `(H E) Q_bᵀ` of the overlapping corrections (their row-space
+    /// images [`Correction::he`]).
     fn explicit(&self, ops: &HankelOps, corr: &[Correction]) -> Mat<f64> {
-        let rows = ops.d + 1;
         let y = ops.signal();
         let s = self.s;
-        let mut m = Mat::from_fn(rows, self.len, |r, j| y[s + j + r]);
+        let mut m = Mat::from_fn(ops.d + 1, self.len, |r, j| y[s + j + r]);
         if self.qb.ncols() > 0 {
-            let k = self.qb.ncols();
-            let mut e_emb = Mat::<f64>::zeros(ops.ncols, k);
-            let mut o = 0;
-            for &c in &self.rel {
-                let cc = &corr[c];
-                e_emb
-                    .as_mut()
-                    .submatrix_mut(cc.e_off, o, cc.e.nrows(), cc.k())
-                    .copy_from(&cc.e);
-                o += cc.k();
-            }
-            let he = ops.h_mul_mat(&e_emb);
+            let he = self.row_images(ops, corr);
             faer::linalg::matmul::matmul(
                 m.as_mut(),
                 faer::Accum::Add,
@@ -329,6 +381,43 @@ impl BinData {
             );
         }
         m
+    }
+
+    /// The overlapping corrections' `H E_c`, side by side (`(d+1) × k`, in
+    /// the order of `qb`).
+    fn row_images(&self, ops: &HankelOps, corr: &[Correction]) -> Mat<f64> {
+        let mut he = Mat::<f64>::zeros(ops.d + 1, self.qb.ncols());
+        let mut o = 0;
+        for &c in &self.rel {
+            let k = corr[c].k();
+            he.as_mut().subcols_mut(o, k).copy_from(&corr[c].he);
+            o += k;
+        }
+        he
+    }
+
+    /// `H M_b[:, c0 .. c0 + A.nrows()] A` (`(d+1) × A.ncols()`): the plain
+    /// Hankel columns' share by FFT products, the corrections' from their
+    /// row-space images, `Σ_c (H E_c) (Q_c[cols]ᵀ A)`.
+    fn data_times(
+        &self,
+        ops: &HankelOps,
+        corr: &[Correction],
+        c0: usize,
+        a: &Mat<f64>,
+    ) -> Mat<f64> {
+        let g0 = self.s + c0;
+        let mut emb = Mat::<f64>::zeros(ops.ncols, a.ncols());
+        emb.as_mut()
+            .submatrix_mut(g0, 0, a.nrows(), a.ncols())
+            .copy_from(a);
+        let mut out = ops.h_mul_mat(&emb);
+        for &c in &self.rel {
+            let cc = &corr[c];
+            let coef: Mat<f64> = cc.q_rows(g0, a.nrows()).transpose() * a;
+            out -= &cc.he * &coef;
+        }
+        out
     }
 
     /// The size of the terms that cancel in the bin's Gram
@@ -471,6 +560,17 @@ impl BinData {
         }
         out
     }
+}
+
+/// `A x` for a dense `A` and a slice `x`.
+fn mat_vec(a: &Mat<f64>, x: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.nrows()];
+    for (c, &xc) in x.iter().enumerate() {
+        for (row, o) in out.iter_mut().enumerate() {
+            *o += a[(row, c)] * xc;
+        }
+    }
+    out
 }
 
 /// The unit vector `e_i` of length `n` as an `n × 1` matrix.
@@ -957,15 +1057,18 @@ struct Solved {
     /// From the Gram: its largest eigenvalue not retained, `λ_{r+1}` (`0`
     /// when every one is).
     next_eigenvalue: f64,
+    /// From a QR of explicit data: the modes in row space.
+    row_space: Option<RowSpace>,
 }
 
 impl Solved {
-    /// A fit from explicit data (no Gram error): `dmd` is
-    /// `(eigenvalues, W, amplitudes)`.
+    /// A fit from explicit data (no Gram error) factored `Q R`: `dmd` is
+    /// `(eigenvalues, W, amplitudes, B)` from [`dmd_in_factor`].
     fn with_svd_accuracy(
         v: Mat<f64>,
         sigma: Vec<f64>,
-        (eigenvalues, w, amps): (Vec<c64>, Mat<c64>, Vec<c64>),
+        (eigenvalues, w, amps, basis): InFactor,
+        q: HouseholderQ,
     ) -> Solved {
         Solved {
             v,
@@ -975,6 +1078,7 @@ impl Solved {
             amps,
             gram_error: None,
             next_eigenvalue: 0.0,
+            row_space: Some(RowSpace { q, basis }),
         }
     }
 
@@ -988,6 +1092,7 @@ impl Solved {
             amps: Vec::new(),
             gram_error,
             next_eigenvalue: 0.0,
+            row_space: None,
         }
     }
 }
@@ -1118,13 +1223,15 @@ fn solve_by_gram(
         amps,
         gram_error: resolution,
         next_eigenvalue,
+        row_space: None,
     }))
 }
 
-/// `R` of the Householder QR `D = Q R` of a bin's data `D` (`m × L`):
-/// `min(m, L) × L`, upper trapezoidal; `Q` is never formed. `D` is
-/// consumed (the factorisation runs in place).
-fn data_r(mut full: Mat<f64>) -> Mat<f64> {
+/// The Householder QR `D = Q R` of a bin's data `D` (`m × L`): `R`
+/// (`min(m, L) × L`, upper trapezoidal) and `Q` as its reflectors (never
+/// formed). `D` is consumed (the factorisation runs in place; its storage
+/// becomes the reflectors').
+fn data_qr(mut full: Mat<f64>) -> (Mat<f64>, HouseholderQ) {
     use faer::dyn_stack::{MemBuffer, MemStack};
     use faer::linalg::qr::no_pivoting::factor;
     let (m, n) = full.shape();
@@ -1146,7 +1253,19 @@ fn data_r(mut full: Mat<f64>) -> Mat<f64> {
         MemStack::new(&mut buf),
         Default::default(),
     );
-    Mat::from_fn(size, n, |i, j| if i <= j { full[(i, j)] } else { 0.0 })
+    let r = Mat::from_fn(size, n, |i, j| if i <= j { full[(i, j)] } else { 0.0 });
+    let mut basis = if n > size {
+        full.as_ref().subcols(0, size).to_owned()
+    } else {
+        full
+    };
+    for j in 0..size {
+        for i in 0..j {
+            basis[(i, j)] = 0.0;
+        }
+        basis[(j, j)] = 1.0;
+    }
+    (r, HouseholderQ { basis, coeff })
 }
 
 /// Steps 1–3 as the dense engine takes them, with SVD accuracy, for bins
@@ -1167,7 +1286,7 @@ fn solve_explicit(
 ) -> Result<Solved> {
     let rows = ops.d + 1;
     let nx = data.len - 1;
-    let r_full = data_r(data.explicit(ops, corr));
+    let (r_full, q) = data_qr(data.explicit(ops, corr));
     let rx = r_full.as_ref().subcols(0, nx);
     let ry = r_full.as_ref().subcols(1, nx);
     let svd = rx.thin_svd().map_err(|_| Error::NoConvergence("the SVD"))?;
@@ -1184,13 +1303,17 @@ fn solve_explicit(
     let x0 = r_full.as_ref().col(0);
     let dmd = dmd_in_factor(u, yv, &sigma, x0, options.dmd.modes, rows)?;
     trace.mark("Ã, its eigen-decomposition and the amplitudes");
-    Ok(Solved::with_svd_accuracy(v, sigma, dmd))
+    Ok(Solved::with_svd_accuracy(v, sigma, dmd, q))
 }
+
+/// What [`dmd_in_factor`] gives: eigenvalues, `W`, amplitudes, and the
+/// modes' basis `B` in the factor's coordinates.
+type InFactor = (Vec<c64>, Mat<c64>, Vec<c64>, Mat<f64>);
 
 /// Steps 2–3 in the coordinates of a QR factor: with `X V = Q U Σ` (`U`
 /// orthonormal columns), `Ȳ V = Q yv` and `x₀ = Q x0`,
-/// `Ã = Uᵀ yv Σ⁻¹`; projected amplitudes from `Bᵀx₀ = Uᵀ x0`, exact ones
-/// from `B = yv Σ⁻¹` (`BᵀB`, `Bᵀx₀` are invariant under `Q`).
+/// `Ã = Uᵀ yv Σ⁻¹`; projected amplitudes from `Bᵀx₀ = Uᵀ x0` (`B = U`),
+/// exact ones from `B = yv Σ⁻¹` (`BᵀB`, `Bᵀx₀` are invariant under `Q`).
 fn dmd_in_factor(
     u: faer::MatRef<'_, f64>,
     mut yv: Mat<f64>,
@@ -1198,7 +1321,7 @@ fn dmd_in_factor(
     x0: faer::ColRef<'_, f64>,
     modes: ModeKind,
     rows: usize,
-) -> Result<(Vec<c64>, Mat<c64>, Vec<c64>)> {
+) -> Result<InFactor> {
     let r = sigma.len();
     for (k, &s) in sigma.iter().enumerate() {
         let inv = 1.0 / s;
@@ -1214,7 +1337,8 @@ fn dmd_in_factor(
     };
     let bx: Vec<f64> = (0..r).map(|k| basis.col(k).transpose() * x0).collect();
     let amps = amplitudes(sb.as_ref(), &bx, (&w, Some(&rf)), rows)?;
-    Ok((eigenvalues, w, amps))
+    let basis = basis.to_owned();
+    Ok((eigenvalues, w, amps, basis))
 }
 
 /// A Gram fit refined in the Gram's own right singular subspace
@@ -1238,20 +1362,14 @@ fn solve_in_gram_subspace(
     let rows = ops.d + 1;
     let nx = data.len - 1;
     let r = gram.sigma.len();
-    let mut coef = Mat::<f64>::zeros(ops.ncols, 2 * r + 1);
-    coef.as_mut()
-        .subcols_mut(0, r)
-        .copy_from(data.embed(corr, ops.ncols, 0, &gram.v));
-    coef.as_mut()
-        .subcols_mut(r, r)
-        .copy_from(data.embed(corr, ops.ncols, 1, &gram.v));
-    coef.as_mut().subcols_mut(2 * r, 1).copy_from(data.embed(
-        corr,
-        ops.ncols,
-        0,
-        &unit_column(nx, 0),
-    ));
-    let rz = data_r(ops.h_mul_mat(&coef));
+    let e0 = unit_column(nx, 0);
+    let mut z = Mat::<f64>::zeros(rows, 2 * r + 1);
+    for (c, a, c0) in [(0, &gram.v, 0), (r, &gram.v, 1), (2 * r, &e0, 0)] {
+        z.as_mut()
+            .subcols_mut(c, a.ncols())
+            .copy_from(data.data_times(ops, corr, c0, a));
+    }
+    let (rz, q) = data_qr(z);
     let svd = rz
         .as_ref()
         .subcols(0, r)
@@ -1266,7 +1384,7 @@ fn solve_in_gram_subspace(
     let yv: Mat<f64> = rz.as_ref().subcols(r, r) * wr;
     let x0 = rz.as_ref().col(2 * r);
     let dmd = dmd_in_factor(svd.U(), yv, &sigma, x0, options.dmd.modes, rows)?;
-    Ok(Solved::with_svd_accuracy(v, sigma, dmd))
+    Ok(Solved::with_svd_accuracy(v, sigma, dmd, q))
 }
 
 /// The slow reconstruction of bin column `j`, `H M_b[:, c0..] V Σ⁻¹
@@ -1671,6 +1789,7 @@ fn fit_bin(
         eigenvalues,
         w,
         amps,
+        row_space,
         ..
     } = solved;
     let r = sigma.len();
@@ -1692,6 +1811,7 @@ fn fit_bin(
             slow_eigs: Vec::new(),
             update: None,
             slow_error: 0.0,
+            row_recon: None,
         });
     }
     let c0 = basis_column(options.dmd.modes);
@@ -1712,17 +1832,17 @@ fn fit_bin(
     });
     let f: Mat<f64> = &vs * &wd_split;
     let recon = data.embed(corr, ops.ncols, c0, &f);
-    let mode_coef = want_modes.then(|| {
-        let ws = Mat::from_fn(r, 2 * q, |t, c| {
-            if c < q {
-                w[(t, slow[c])].re
-            } else {
-                w[(t, slow[c - q])].im
-            }
-        });
-        let a: Mat<f64> = &vs * &ws;
-        data.embed(corr, ops.ncols, c0, &a)
-    });
+    // the modes in row space, for fits with SVD accuracy
+    let in_row_space = |a: &Mat<f64>| -> Option<Mat<f64>> {
+        let rs = row_space.as_ref()?;
+        let b: Mat<f64> = &rs.basis * a;
+        Some(rs.q.apply(b.as_ref()))
+    };
+    let row_recon = if q == 0 {
+        None
+    } else {
+        in_row_space(&wd_split)
+    };
     let update = (q > 0).then(|| {
         let t = Mat::from_fn(2 * q, len, |c, j| {
             let p = eig_pow(slow_eigs[c % q], j);
@@ -1734,15 +1854,20 @@ fn fit_bin(
         });
         (f, t, s + c0)
     });
-    let slow_modes = match &mode_coef {
-        Some(coef) => {
-            let h = ops.h_mul_mat(coef);
-            Some(Mat::from_fn(rows, q, |i, c| {
-                c64::new(h[(i, c)], h[(i, q + c)])
-            }))
-        }
-        None => None,
-    };
+    let slow_modes = want_modes.then(|| {
+        let ws = Mat::from_fn(r, 2 * q, |t, c| {
+            if c < q {
+                w[(t, slow[c])].re
+            } else {
+                w[(t, slow[c - q])].im
+            }
+        });
+        let h = match in_row_space(&ws) {
+            Some(exact) => exact,
+            None => data.data_times(ops, corr, c0, &(&vs * &ws)),
+        };
+        Mat::from_fn(rows, q, |i, c| c64::new(h[(i, c)], h[(i, q + c)]))
+    });
     trace.mark("slow modes and reconstruction");
     trace.finish(r);
     Ok(FittedBin {
@@ -1762,6 +1887,7 @@ fn fit_bin(
         slow_eigs,
         update,
         slow_error,
+        row_recon,
     })
 }
 
@@ -1909,12 +2035,17 @@ impl TimeDelayMrdmd for HankelEngine {
                         continue;
                     };
                     let (s, len) = (fb.summary.start, fb.summary.len);
+                    // H E_new = H M_b[:, cols] F + Σ_c (H E_c)(Q_c[cols]ᵀ F):
+                    // with `row_recon` for the first term, the data after the
+                    // subtraction is the data before it minus `row_recon T`
+                    let mut share = Mat::<f64>::zeros(ops.d + 1, f.ncols());
                     for cc in corr.iter_mut() {
                         if !cc.overlaps(s, len) {
                             continue;
                         }
                         let qc = cc.q_rows(*c0, f.nrows());
                         let coef: Mat<f64> = f.transpose() * &qc;
+                        share += &cc.he * coef.transpose();
                         let upd: Mat<f64> = t.transpose() * &coef;
                         cc.sub_rows(s, &upd);
                     }
@@ -1923,12 +2054,17 @@ impl TimeDelayMrdmd for HankelEngine {
                         .as_mut()
                         .submatrix_mut(*c0, 0, f.nrows(), f.ncols())
                         .copy_from(f);
+                    let he = match &fb.row_recon {
+                        Some(a) => a + &share,
+                        None => ops.h_mul_mat(&e_emb),
+                    };
                     new_corr.push(Correction {
                         e_off: *c0,
                         e: f.clone(),
                         q_off: s,
                         q: t.transpose().to_owned(),
                         r: ops.gram_mul(&e_emb),
+                        he,
                     });
                 }
                 corr.extend(new_corr);
@@ -1937,31 +2073,24 @@ impl TimeDelayMrdmd for HankelEngine {
 
             let mut residuals = Vec::new();
             let mut components = Vec::new();
-            let y = ops.signal();
+            // r_i is the data a further level would fit at snapshot i: each
+            // fit subtracts from its bin's data exactly what it reconstructs
             for &i in &request.snapshots {
-                let mut g = vec![0.0; ops.ncols];
                 let mut per_level = Vec::new();
                 for (l, bins) in levels.iter().enumerate() {
                     let bin = bins.iter().find(|b| b.contains(i)).ok_or_else(|| {
                         Error::InvalidParameter(format!("snapshot {i} was not fitted at level {l}"))
                     })?;
-                    if bin.slow_eigs.is_empty() {
-                        if request.components {
-                            per_level.push(vec![0.0; delay + 1]);
-                        }
-                        continue;
-                    }
-                    let coef = bin.coefficients(i);
                     if request.components {
-                        per_level.push(ops.h_mul(&coef));
-                    }
-                    for (a, b) in g.iter_mut().zip(&coef) {
-                        *a += b;
+                        per_level.push(if bin.slow_eigs.is_empty() {
+                            vec![0.0; delay + 1]
+                        } else {
+                            bin.slow_reconstruction_at(&ops, i)
+                        });
                     }
                 }
-                let rec = ops.h_mul(&g);
-                let resid: Vec<f64> = (0..=delay).map(|r| y[i + r] - rec[r]).collect();
-                residuals.push((i, resid));
+                let resid = BinData::new(&corr, i, 1).explicit(&ops, &corr);
+                residuals.push((i, resid.col_as_slice(0).to_vec()));
                 if request.components {
                     components.push((i, per_level));
                 }
