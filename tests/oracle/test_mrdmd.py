@@ -305,10 +305,26 @@ def test_hankel_engine_on_random_low_noise_signals(gs, seed):
     dense engine agrees with PyDMD (r_0 < 1e-7, same slow-mode counts), the
     hankel engine must too (r_0 < 1e-6, same counts). Seed 4 holds the case
     whose level-4 Gram was rounded relative to the energy removed before
-    (rank 15 instead of 16). At noise 1e-6 (not run here) 2 of the 108 cases
-    of six seeds miss the bound, by 1.6e-6 and 1.9e-6 (README, Accuracy)."""
+    (rank 15 instead of 16). Noise 1e-6: the next test."""
+    _compare_on_random_low_noise(gs, seed, _random_low_noise(seed), at_least=40)
+
+
+@pytest.mark.parametrize("seed", [2, 4])
+def test_hankel_engine_on_random_signals_at_noise_1e6(gs, seed):
+    """As above at noise 1e-6, where the optimal hard threshold keeps
+    singular values down to 3e-7 of the largest and the slow modes reach
+    them: the snapshot coefficients of a slow reconstruction are then 1e4
+    times larger than what they reconstruct. Seeds 2 and 4 hold the two
+    chirps whose r_0 missed PyDMD by 1.6e-6 and 1.9e-6 while later levels'
+    data were formed from FFT products of those coefficients (README,
+    Accuracy); with the corrections' row-space images, 1.6e-8 and 4e-9."""
+    cases = [c for c in _random_low_noise(seed, lowest=True) if c[1] < 2e-6]
+    _compare_on_random_low_noise(gs, seed, cases, at_least=12)
+
+
+def _compare_on_random_low_noise(gs, seed, cases, at_least):
     compared = 0
-    for kind, noise, d, y in _random_low_noise(seed):
+    for kind, noise, d, y in cases:
         X = hankel(y, d)
         for rank in [0, 0.99, 0.9999, 6, 20, -1]:
             r0, want = _pydmd_r0_and_slow_counts(X, rank)
@@ -321,4 +337,4 @@ def test_hankel_engine_on_random_low_noise_signals(gs, seed):
             assert [len(b[0]["slow_eigs"]) for b in out["levels"]] == want, what
             assert rel_l2(out["residuals"][0], r0) < 1e-6, what
             compared += 1
-    assert compared >= 40, compared
+    assert compared >= at_least, compared

@@ -2148,6 +2148,24 @@ mod tests {
         }
     }
 
+    /// `Q [R; 0]` of [`data_qr`] is the factored data (tall, square and
+    /// wide), and `Q` keeps norms.
+    #[test]
+    fn householder_q_reproduces_the_data() {
+        let mut next = rnd(11);
+        for (m, n) in [(40, 12), (12, 40), (25, 25), (1, 3)] {
+            let d = Mat::from_fn(m, n, |_, _| next());
+            let (r, q) = data_qr(d.clone());
+            let back = q.apply(r.as_ref());
+            let err = (&back - &d).norm_l2() / d.norm_l2();
+            assert!(err < 1e-14, "{m} x {n}: {err:e}");
+            let x = Mat::from_fn(m.min(n), 3, |_, _| next());
+            let qx = q.apply(x.as_ref());
+            assert_eq!(qx.nrows(), m);
+            assert!((qx.norm_l2() - x.norm_l2()).abs() < 1e-14 * x.norm_l2());
+        }
+    }
+
     /// `Ã` by the shift identity equals `Σ⁻¹ Vᵀ XᵀȲ V Σ⁻¹` formed from the
     /// snapshots, for well and badly conditioned spectra (sinusoids plus
     /// noise of 10⁻¹ … 10⁻⁵), every retained rank up to 40.

@@ -1501,6 +1501,34 @@ mod tests {
         x
     }
 
+    /// Vectors whose entries decay into subnormal numbers (as localised
+    /// eigenvectors of `T` do) are back-transformed as the explicit
+    /// `Q₁Q₂` transforms them: the flushed entries (`< 10⁻²⁸⁰`) change
+    /// nothing measurable, and no subnormal entry is left in the input.
+    #[test]
+    fn negligible_entries_are_flushed_without_changing_the_result() {
+        let (n, b) = (300, 16);
+        let a = sym(n, 5);
+        let ts = tridiagonalise(a.clone(), n, b, Par::Seq);
+        let mut q = Mat::<f64>::identity(n, n);
+        ts.apply_q(q.as_mut(), Par::Seq);
+        // column c: 1 at row 2c mod n, then a factor 2^-9 per row
+        let z = Mat::from_fn(n, 40, |i, c| {
+            let k = (i as i64 - (2 * c % n) as i64).unsigned_abs() as i32;
+            (-9.0 * k as f64).exp2()
+        });
+        assert!(z.col(0).iter().any(|x| x.is_subnormal()));
+        let mut flushed = z.clone();
+        flush_negligible(flushed.as_mut());
+        assert!(flushed.col(0).iter().all(|x| !x.is_subnormal()));
+        assert!(flushed.col(0).iter().all(|&x| x == 0.0 || x >= NEGLIGIBLE));
+        let want = &q * &z;
+        let mut got = z.clone();
+        ts.apply_q(got.as_mut(), Par::Seq);
+        let err = max_abs(&(&got - &want));
+        assert!(err < 1e-13, "{err:e}");
+    }
+
     #[test]
     fn factorisation_is_orthogonal_and_exact() {
         // sizes around the panel and band edges, bandwidths 1 .. > n
