@@ -322,8 +322,11 @@ def test_hankel_engine_on_random_signals_at_noise_1e6(gs, seed):
     _compare_on_random_low_noise(gs, seed, cases, at_least=12)
 
 
-def _compare_on_random_low_noise(gs, seed, cases, at_least):
-    compared = 0
+def hankel_against_pydmd(gs, seed, cases):
+    """For each case and six rank rules where the dense engine agrees with
+    PyDMD (r_0 < 1e-7, same slow-mode counts): `(what, r_0 difference of
+    the hankel engine, its slow-mode counts, PyDMD's)`. Also used by
+    checks/random_low_noise.py."""
     for kind, noise, d, y in cases:
         X = hankel(y, d)
         for rank in [0, 0.99, 0.9999, 6, 20, -1]:
@@ -333,8 +336,14 @@ def _compare_on_random_low_noise(gs, seed, cases, at_least):
             if rel_l2(dense["residuals"][0], r0) > 1e-7 or slow != want:
                 continue
             out = gs._core.time_delay_mrdmd(y, d, svd_rank=float(rank), max_level=4, engine="hankel")
-            what = (seed, kind, noise, d, rank)
-            assert [len(b[0]["slow_eigs"]) for b in out["levels"]] == want, what
-            assert rel_l2(out["residuals"][0], r0) < 1e-6, what
-            compared += 1
+            got = [len(b[0]["slow_eigs"]) for b in out["levels"]]
+            yield (seed, kind, noise, d, rank), rel_l2(out["residuals"][0], r0), got, want
+
+
+def _compare_on_random_low_noise(gs, seed, cases, at_least):
+    compared = 0
+    for what, err, got, want in hankel_against_pydmd(gs, seed, cases):
+        assert got == want, what
+        assert err < 1e-6, what
+        compared += 1
     assert compared >= at_least, compared

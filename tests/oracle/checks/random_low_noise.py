@@ -17,28 +17,18 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 warnings.filterwarnings("ignore")
 
 import gearscope as gs  # noqa: E402
-from conftest import rel_l2  # noqa: E402
-from test_mrdmd import _pydmd_r0_and_slow_counts, _random_low_noise, hankel  # noqa: E402
+from test_mrdmd import _random_low_noise, hankel_against_pydmd  # noqa: E402
 
 
 def main(seeds):
     worst, compared, misses = 0.0, 0, []
     for seed in seeds:
-        for kind, noise, d, y in _random_low_noise(seed, lowest=True):
-            X = hankel(y, d)
-            for rank in [0, 0.99, 0.9999, 6, 20, -1]:
-                r0, want = _pydmd_r0_and_slow_counts(X, rank)
-                dense = gs._core.time_delay_mrdmd(y, d, svd_rank=float(rank), max_level=4, engine="dense")
-                slow = [len(b[0]["slow_eigs"]) for b in dense["levels"]]
-                if rel_l2(dense["residuals"][0], r0) > 1e-7 or slow != want:
-                    continue
-                out = gs._core.time_delay_mrdmd(y, d, svd_rank=float(rank), max_level=4, engine="hankel")
-                e = rel_l2(out["residuals"][0], r0)
-                got = [len(b[0]["slow_eigs"]) for b in out["levels"]]
-                compared += 1
-                worst = max(worst, e)
-                if e > 1e-6 or got != want:
-                    misses.append((seed, kind, noise, d, rank, f"{e:.2e}", got, want))
+        cases = _random_low_noise(seed, lowest=True)
+        for what, err, got, want in hankel_against_pydmd(gs, seed, cases):
+            compared += 1
+            worst = max(worst, err)
+            if err > 1e-6 or got != want:
+                misses.append((*what, f"{err:.2e}", got, want))
     print(f"compared {compared}, worst r_0 {worst:.2e}, misses {len(misses)}")
     for m in misses:
         print("miss", m)
