@@ -2038,14 +2038,20 @@ impl TimeDelayMrdmd for HankelEngine {
                     // H E_new = H M_b[:, cols] F + Σ_c (H E_c)(Q_c[cols]ᵀ F):
                     // with `row_recon` for the first term, the data after the
                     // subtraction is the data before it minus `row_recon T`
-                    let mut share = Mat::<f64>::zeros(ops.d + 1, f.ncols());
+                    // (only a fit with `row_recon` needs the share)
+                    let mut share = fb
+                        .row_recon
+                        .as_ref()
+                        .map(|_| Mat::<f64>::zeros(ops.d + 1, f.ncols()));
                     for cc in corr.iter_mut() {
                         if !cc.overlaps(s, len) {
                             continue;
                         }
                         let qc = cc.q_rows(*c0, f.nrows());
                         let coef: Mat<f64> = f.transpose() * &qc;
-                        share += &cc.he * coef.transpose();
+                        if let Some(share) = share.as_mut() {
+                            *share += &cc.he * coef.transpose();
+                        }
                         let upd: Mat<f64> = t.transpose() * &coef;
                         cc.sub_rows(s, &upd);
                     }
@@ -2054,9 +2060,9 @@ impl TimeDelayMrdmd for HankelEngine {
                         .as_mut()
                         .submatrix_mut(*c0, 0, f.nrows(), f.ncols())
                         .copy_from(f);
-                    let he = match &fb.row_recon {
-                        Some(a) => a + &share,
-                        None => ops.h_mul_mat(&e_emb),
+                    let he = match (&fb.row_recon, &share) {
+                        (Some(a), Some(share)) => a + share,
+                        _ => ops.h_mul_mat(&e_emb),
                     };
                     new_corr.push(Correction {
                         e_off: *c0,
