@@ -228,6 +228,11 @@ struct FittedBin {
     /// accurate to `ε` of the bin's data where `H recon` is accurate to
     /// `ε ‖y‖ ‖recon‖`.
     row_recon: Option<Mat<f64>>,
+    /// An accepted Gram fit with slow modes (`slow_error > 0`, the only
+    /// fits [`refits_needed`] can name): its [`Solved`], kept until the next
+    /// pass, which resumes from it instead of solving the bin's Gram again
+    /// when the bin's data are unchanged (see [`HankelEngine`]'s passes).
+    gram_fit: Option<Solved>,
 }
 
 impl FittedBin {
@@ -1728,6 +1733,7 @@ fn fit_bin(
     (level, index, s, len): (usize, usize, usize, usize),
     want_modes: bool,
     (mode, force): (HankelMode, Force),
+    prior_gram: Option<Solved>,
 ) -> Result<FittedBin> {
     let trace = Trace::start(level, index, len);
     let data = BinData::new(corr, s, len);
@@ -1740,7 +1746,15 @@ fn fit_bin(
         solve_explicit(ops, corr, &data, options, &trace)
     };
     let mut slow_error = 0.0;
-    let gram = solve_by_gram(ops, corr, &data, options, (level, index), mode, &trace)?;
+    // the previous pass's Gram fit of this bin, when its data are unchanged
+    // (the same solution, so the same decisions from it)
+    let gram = match prior_gram {
+        Some(solved) => {
+            trace.mark("Gram fit of the previous pass");
+            Some(solved)
+        }
+        None => solve_by_gram(ops, corr, &data, options, (level, index), mode, &trace)?,
+    };
     let (solved, fit) = match gram {
         None => (
             explicit("the Gram's eigenvalues do not resolve the rank")?,
@@ -1791,7 +1805,7 @@ fn fit_bin(
         amps,
         row_space,
         ..
-    } = solved;
+    } = &solved;
     let r = sigma.len();
     if r == 0 {
         return Ok(FittedBin {
@@ -1812,6 +1826,7 @@ fn fit_bin(
             update: None,
             slow_error: 0.0,
             row_recon: None,
+            gram_fit: None,
         });
     }
     let c0 = basis_column(options.dmd.modes);
@@ -1877,7 +1892,7 @@ fn fit_bin(
             start: s,
             len,
             rank: r,
-            eigenvalues,
+            eigenvalues: eigenvalues.clone(),
             slow_amplitudes: slow.iter().map(|&k| amps[k]).collect(),
             slow,
             slow_modes,
@@ -1888,6 +1903,7 @@ fn fit_bin(
         update,
         slow_error,
         row_recon,
+        gram_fit: (fit == Fit::Gram && slow_error > 0.0).then_some(solved),
     })
 }
 
@@ -1964,6 +1980,22 @@ impl TimeDelayMrdmd for HankelEngine {
         options: &MrdmdOptions,
         request: &Request,
     ) -> Result<Decomposition> {
+        self.decompose_in_passes(signal, delay, options, request, true)
+    }
+}
+
+impl HankelEngine {
+    /// [`TimeDelayMrdmd::decompose`]; `reuse`: whether a later pass resumes
+    /// from the previous pass's fits at its first forced level (always, but
+    /// for a test that checks the result does not depend on it).
+    fn decompose_in_passes(
+        &self,
+        signal: &[f64],
+        delay: usize,
+        options: &MrdmdOptions,
+        request: &Request,
+        reuse: bool,
+    ) -> Result<Decomposition> {
         let (_, n_snapshots) = validate(signal, delay, request)?;
         options.validate()?;
         let (max_level, clamped_from) = effective_max_level(n_snapshots, options.max_level)?;
@@ -1988,9 +2020,19 @@ impl TimeDelayMrdmd for HankelEngine {
         // bin, `forced` bins from their explicit data). When the Gram fits'
         // estimated slow-reconstruction errors are too large against a final
         // residual, another pass refits the bins `refits_needed` names.
-        // `prior`: the previous pass's levels, reused below the first forced
-        // level (their data and decisions are unchanged)
+        // `prior`: the previous pass's levels (`was_forced` its forced bins),
+        // reused below the first forced level (their data and decisions are
+        // unchanged). At the first forced level the data are unchanged too:
+        // a bin forced as before is reused, a newly forced one resumes from
+        // its Gram fit of the previous pass (`reuse`; off only in a test
+        // that checks the result is the same)
+        let force_of = |list: &[((usize, usize), Force)], key: (usize, usize)| {
+            list.iter()
+                .find(|(k, _)| *k == key)
+                .map_or(Force::No, |f| f.1)
+        };
         let pass = |forced: &[((usize, usize), Force)],
+                    was_forced: &[((usize, usize), Force)],
                     prior: Vec<Vec<FittedBin>>|
          -> Result<Pass> {
             let first_forced = forced.iter().map(|b| b.0 .0).min().unwrap_or(max_level + 1);
@@ -1998,35 +2040,47 @@ impl TimeDelayMrdmd for HankelEngine {
             let mut levels: Vec<Vec<FittedBin>> = Vec::with_capacity(max_level + 1);
             let mut prior = prior.into_iter();
             for l in 0..=max_level {
-                let reused = prior.next().filter(|_| l < first_forced);
+                let before = prior.next();
                 let todo: Vec<(usize, usize, usize, usize)> = all[l]
                     .iter()
                     .enumerate()
                     .filter(|(j, _)| needed[l][*j])
                     .map(|(j, &(s, len))| (l, j, s, len))
                     .collect();
-                // Large bins parallelise inside (faer, FFT columns); many small
-                // bins parallelise across bins.
-                let fitted: Vec<FittedBin> = match reused {
-                    Some(bins) => bins,
-                    None => todo
-                        .par_iter()
-                        .with_max_len(1)
-                        .map(|&b| {
-                            let force = forced
-                                .iter()
-                                .find(|(k, _)| *k == (b.0, b.1))
-                                .map_or(Force::No, |f| f.1);
-                            fit_bin(
-                                &ops,
-                                &corr,
-                                options,
-                                b,
-                                request.modes,
-                                (self.options.mode, force),
-                            )
-                        })
-                        .collect::<Result<_>>()?,
+                let fitted: Vec<FittedBin> = match before {
+                    Some(bins) if l < first_forced => bins,
+                    before => {
+                        let mut before: Vec<Option<FittedBin>> = match before {
+                            Some(bins) if l == first_forced && reuse => {
+                                bins.into_iter().map(Some).collect()
+                            }
+                            _ => Vec::new(),
+                        };
+                        before.resize_with(todo.len(), || None);
+                        // Large bins parallelise inside (faer, FFT columns);
+                        // many small bins parallelise across bins.
+                        todo.par_iter()
+                            .zip(before.into_par_iter())
+                            .with_max_len(1)
+                            .map(|(&b, old)| {
+                                let force = force_of(forced, (b.0, b.1));
+                                match old {
+                                    Some(old) if force == force_of(was_forced, (b.0, b.1)) => {
+                                        Ok(old)
+                                    }
+                                    old => fit_bin(
+                                        &ops,
+                                        &corr,
+                                        options,
+                                        b,
+                                        request.modes,
+                                        (self.options.mode, force),
+                                        old.and_then(|o| o.gram_fit),
+                                    ),
+                                }
+                            })
+                            .collect::<Result<_>>()?
+                    }
                 };
                 // apply the level's subtractions: update old Q's, add new pairs
                 let mut new_corr = Vec::new();
@@ -2104,7 +2158,7 @@ impl TimeDelayMrdmd for HankelEngine {
             Ok((levels, residuals, components))
         };
         let mut forced: Vec<((usize, usize), Force)> = Vec::new();
-        let (mut levels, mut residuals, mut components) = pass(&forced, Vec::new())?;
+        let (mut levels, mut residuals, mut components) = pass(&forced, &[], Vec::new())?;
         loop {
             let more = refits_needed(&levels, &residuals);
             if more.is_empty() {
@@ -2120,8 +2174,9 @@ impl TimeDelayMrdmd for HankelEngine {
                     list.join(", ")
                 );
             }
+            let was_forced = forced.clone();
             forced.extend(more);
-            (levels, residuals, components) = pass(&forced, levels)?;
+            (levels, residuals, components) = pass(&forced, &was_forced, levels)?;
         }
         let levels = levels
             .into_iter()
@@ -2412,5 +2467,88 @@ mod tests {
         assert!(well_conditioned_solve(&w, &q, 1000).unwrap().is_none());
         let a = amplitudes(None, &q, (&w, None), 1000).unwrap();
         assert!(a.iter().all(|z| z.re.is_finite() && z.im.is_finite()));
+    }
+
+    /// Two tones and noise on an offset (the slow mode that makes later
+    /// passes refit bins).
+    fn tones_on_offset(n: usize, offset: f64) -> Vec<f64> {
+        let w = 2.0 * std::f64::consts::PI / 83.776;
+        let mut next = rnd(7);
+        (0..n)
+            .map(|i| {
+                let t = i as f64;
+                (w * t).cos() + 0.5 * (2.0 * w * t).cos() + 0.1 * next() + offset
+            })
+            .collect()
+    }
+
+    /// A later pass that resumes from the previous pass's fits at its first
+    /// forced level (the forced bins from their Gram fits, the others as
+    /// they were) gives, bit for bit, what fitting that level again gives:
+    /// on signals whose second pass refines level 0 or takes a deeper bin
+    /// to its explicit data, for `r_0` and for every bin with components.
+    #[test]
+    fn later_passes_resume_from_the_previous_fits_without_changing_the_result() {
+        let opts = MrdmdOptions {
+            dmd: crate::DmdOptions {
+                rank: Rank::OptimalHardThreshold,
+                modes: ModeKind::Projected,
+            },
+            max_level: 6,
+            max_cycles: 1.0,
+        };
+        let every_bin = Request {
+            snapshots: vec![0, 500, 799],
+            all_bins: true,
+            components: true,
+            modes: false,
+        };
+        let mut refined_level0 = 0;
+        for (n, d, offset, request) in [
+            (2000, 1200, 5.0, Request::default()),
+            (2000, 1200, 50.0, Request::default()),
+            (3000, 2000, 5.0, Request::default()),
+            (2000, 1200, 10.0, every_bin),
+        ] {
+            let y = tones_on_offset(n, offset);
+            let what = format!("n {n} d {d} offset {offset} all bins {}", request.all_bins);
+            let engine = HankelEngine::default();
+            let resumed = engine
+                .decompose_in_passes(&y, d, &opts, &request, true)
+                .unwrap();
+            let again = engine
+                .decompose_in_passes(&y, d, &opts, &request, false)
+                .unwrap();
+            assert_eq!(resumed.levels.len(), again.levels.len(), "{what}");
+            let mut forced = 0;
+            for (a, b) in resumed
+                .levels
+                .iter()
+                .flatten()
+                .zip(again.levels.iter().flatten())
+            {
+                assert_eq!(
+                    (a.level, a.index, a.rank, a.fit),
+                    (b.level, b.index, b.rank, b.fit),
+                    "{what}"
+                );
+                assert_eq!(
+                    a.eigenvalues, b.eigenvalues,
+                    "{what}: level {} bin {}",
+                    a.level, a.index
+                );
+                assert_eq!(a.slow, b.slow, "{what}");
+                assert_eq!(a.slow_amplitudes, b.slow_amplitudes, "{what}");
+                forced += usize::from(matches!(a.fit, Fit::Refined | Fit::ExplicitData));
+                refined_level0 += usize::from(a.level == 0 && a.fit == Fit::Refined);
+            }
+            assert!(forced > 0, "{what}: no later pass");
+            assert_eq!(resumed.residuals, again.residuals, "{what}");
+            assert_eq!(resumed.components, again.components, "{what}");
+        }
+        assert!(
+            refined_level0 >= 2,
+            "level 0 was refined in {refined_level0} cases"
+        );
     }
 }
