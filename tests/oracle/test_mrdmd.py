@@ -273,17 +273,16 @@ def test_hankel_refit_refused_where_the_gram_subspace_is_unresolved(gs, seed, ki
     assert rel_l2(out["residuals"][0], r0) < 1e-6
 
 
-@pytest.mark.parametrize(
-    "offset,trend,level0", [(30.0, 0.0, "any"), (-12.0, 15.0, "svd-free"), (4.0, -8.0, "svd-free")]
-)
-def test_hankel_engine_on_offsets_and_trends(gs, offset, trend, level0):
+@pytest.mark.parametrize("offset,trend", [(30.0, 0.0), (-12.0, 15.0), (4.0, -8.0)])
+def test_hankel_engine_on_offsets_and_trends(gs, offset, trend):
     """Two tones on a large offset and trend (a sensor's bias and drift):
     level 0 has slow modes carrying most of the energy. The hankel engine
-    must match PyDMD, and for two of the signals without fitting level 0
-    from its explicit data (a Gram fit or a refit in the Gram's subspace;
-    at paper scale the explicit fit took 605 s). With offset 30 the rank
-    cut's angle (2.2e-2) is above the refit's limit and level 0 takes the
-    explicit data."""
+    must match PyDMD, and without fitting level 0 from its explicit data (a
+    Gram fit or a refit in the Gram's subspace; at paper scale the explicit
+    fit took 554 s and 7.9 GB). With offset 30 the rank cut's angle
+    (2.2e-2) is above the refit's limit: level 0 is refitted in the span of
+    the Gram's top 26 eigenvectors (angle 7.7e-3; it took the explicit data
+    before 2026-12-17)."""
     rng = np.random.default_rng(7)
     t = np.arange(1500)
     y = offset + trend * t / t.size + np.cos(0.037 * t) + 0.4 * np.cos(0.151 * t + 1.0)
@@ -295,8 +294,7 @@ def test_hankel_engine_on_offsets_and_trends(gs, offset, trend, level0):
     assert [len(b[0]["slow_eigs"]) for b in out["levels"]] == want
     assert want[0] > 0
     assert rel_l2(out["residuals"][0], r0) < 1e-6
-    if level0 == "svd-free":
-        assert out["levels"][0][0]["fit"] in ("gram", "refined"), out["levels"][0][0]["fit"]
+    assert out["levels"][0][0]["fit"] in ("gram", "refined"), out["levels"][0][0]["fit"]
 
 
 @pytest.mark.parametrize("seed", [0, 4])

@@ -465,3 +465,93 @@ fn fast_mode_against_exact_mode() {
         }
     }
 }
+
+/// Two tones on an offset and a trend with noise (`offsets_and_trends.py`'s
+/// signals).
+fn tones_on_offset(
+    n: usize,
+    (f1, f2): (f64, f64),
+    (offset, trend): (f64, f64),
+    noise: f64,
+    seed: u64,
+) -> Vec<f64> {
+    let mut rng = Rng(seed);
+    (0..n)
+        .map(|i| {
+            let t = i as f64;
+            offset
+                + trend * t / n as f64
+                + (f1 * t).cos()
+                + 0.4 * (f2 * t + 1.0).sin()
+                + noise * rng.normal()
+        })
+        .collect()
+}
+
+/// Where the Gram's error may turn its subspace too far at the rank cut
+/// (angle `δ/(σ_r² − λ_{r+1})` of 2·10⁻² to 5·10⁻² at level 0, above
+/// `CUT_ANGLE_LIMIT`; a large offset or trend sets `δ`), the level-0 bin is
+/// refitted in the span of more of the Gram's eigenvectors, not from its
+/// explicit data (as it was until 2026-12-17), and still matches the
+/// dense engine (`r_0` within 1.1·10⁻⁸ on these signals).
+#[test]
+fn refits_in_a_wider_subspace_match_dense() {
+    for (n, d, f, offset_trend, noise, seed, rank) in [
+        (
+            1954,
+            1150,
+            (0.0221, 0.0569),
+            (50.0, 3.0),
+            2.9e-3,
+            1,
+            Rank::OptimalHardThreshold,
+        ),
+        (
+            1954,
+            1150,
+            (0.0221, 0.0569),
+            (50.0, 3.0),
+            2.9e-3,
+            1,
+            Rank::Fixed(20),
+        ),
+        (
+            1430,
+            476,
+            (0.0499, 0.0450),
+            (1.0, 0.0),
+            2.3e-4,
+            5,
+            Rank::Fixed(20),
+        ),
+        (
+            1923,
+            1037,
+            (0.0113, 0.1831),
+            (5.0, 20.0),
+            1.8e-3,
+            2,
+            Rank::Fixed(20),
+        ),
+        (
+            1079,
+            617,
+            (0.1848, 0.1918),
+            (5.0, 20.0),
+            2.2e-3,
+            4,
+            Rank::Fixed(20),
+        ),
+    ] {
+        let y = tones_on_offset(n, f, offset_trend, noise, seed);
+        let opts = options(rank, ModeKind::Projected, 4);
+        let what = format!(
+            "two tones n={n} d={d} offset and trend {offset_trend:?} noise {noise:.1e} seed {seed} {rank:?}"
+        );
+        compare(&y, d, &opts, &Request::default(), &what);
+        let h = HankelEngine::default()
+            .decompose(&y, d, &opts, &Request::default())
+            .unwrap();
+        assert_eq!(h.levels[0][0].fit, Fit::Refined, "{what}");
+    }
+}

@@ -42,8 +42,11 @@
 //! the rank (`rank_is_resolved`), the slow-mode boundary and the slow
 //! reconstruction (`gram_slow_error`); where the Gram does not resolve
 //! the slow reconstruction, it is first refitted by Rayleigh–Ritz on the
-//! explicit data in the Gram's own subspace (`solve_in_gram_subspace`,
-//! accepted when it agrees with the Gram fit: `confirm_in_gram_subspace`);
+//! explicit data in the Gram's own subspace (`solve_in_subspace`,
+//! accepted when it agrees with the Gram fit: `confirm_in_gram_subspace`),
+//! or, where the Gram's error may turn that subspace too far at the rank
+//! cut (a large offset), in the span of more of the Gram's eigenvectors
+//! (accepted when refits in two nested spans agree);
 //! otherwise, and where the rank or the slow-mode boundary is unresolved,
 //! the bin is fitted with SVD accuracy from its explicit data (QR, then the
 //! SVD of `R`: `solve_explicit`). When the Gram fits' summed
@@ -1346,30 +1349,34 @@ fn dmd_in_factor(
     Ok((eigenvalues, w, amps, basis))
 }
 
-/// A Gram fit refined in the Gram's own right singular subspace
-/// (Rayleigh–Ritz on the explicit data): the Gram fit's `V` (`nx × r`)
-/// spans the subspace; `Z = [X V, Ȳ V, x₀]` (`(d+1) × (2r+1)`, FFT
-/// products) is factored `Z = Q R` (Householder, `Q` never formed), and the
-/// SVD `R_xv = U_R Σ' W_Rᵀ` of its first `r` columns gives `X V W_R =
-/// (Q U_R) Σ'`: the singular triplets of `X` restricted to the subspace,
-/// with SVD accuracy, `V' = V W_R`. Then as [`solve_explicit`] with
+/// A Gram fit refined in a subspace of the Gram's right singular vectors
+/// (Rayleigh–Ritz on the explicit data): `basis` (`nx × k`, orthonormal
+/// columns, `k ≥ r`: the Gram fit's `V`, or the Gram's top `k`
+/// eigenvectors) spans the subspace; `Z = [X V, Ȳ V, x₀]` (`(d+1) ×
+/// (2k+1)`, FFT products, `V` the basis) is factored `Z = Q R`
+/// (Householder, `Q` never formed), and the top `r` triplets of the SVD
+/// `R_xv = U_R Σ' W_Rᵀ` of its first `k` columns give `X V W_R = (Q U_R) Σ'`:
+/// the singular triplets of `X` restricted to the subspace, with SVD
+/// accuracy, `V' = V W_R`. Then as [`solve_explicit`] with
 /// `R_y = R_yv W_R`. What the Gram fit gets wrong inside the subspace (its
 /// `Σ⁻¹`-weighted mixing, `δ/(σ_l σ_m)`) this does not; the subspace itself
-/// is the Gram's. `2 (d+1) (2r+1)²` flops instead of [`solve_explicit`]'s
+/// is the Gram's. `2 (d+1) (2k+1)²` flops instead of [`solve_explicit`]'s
 /// `2 (d+1) L²` and an `L × L` SVD.
-fn solve_in_gram_subspace(
+fn solve_in_subspace(
     ops: &HankelOps,
     corr: &[Correction],
     data: &BinData,
     options: &MrdmdOptions,
-    gram: &Solved,
+    basis: &Mat<f64>,
+    r: usize,
 ) -> Result<Solved> {
     let rows = ops.d + 1;
     let nx = data.len - 1;
-    let r = gram.sigma.len();
+    let k = basis.ncols();
+    debug_assert!(r <= k);
     let e0 = unit_column(nx, 0);
-    let mut z = Mat::<f64>::zeros(rows, 2 * r + 1);
-    for (c, a, c0) in [(0, &gram.v, 0), (r, &gram.v, 1), (2 * r, &e0, 0)] {
+    let mut z = Mat::<f64>::zeros(rows, 2 * k + 1);
+    for (c, a, c0) in [(0, basis, 0), (k, basis, 1), (2 * k, &e0, 0)] {
         z.as_mut()
             .subcols_mut(c, a.ncols())
             .copy_from(data.data_times(ops, corr, c0, a));
@@ -1377,18 +1384,25 @@ fn solve_in_gram_subspace(
     let (rz, q) = data_qr(z);
     let svd = rz
         .as_ref()
-        .subcols(0, r)
+        .subcols(0, k)
         .thin_svd()
         .map_err(|_| Error::NoConvergence("the SVD"))?;
-    let sigma: Vec<f64> = svd.S().column_vector().iter().copied().collect();
-    if sigma.iter().any(|&s| !(s > 0.0)) {
+    let sigma: Vec<f64> = svd.S().column_vector().iter().take(r).copied().collect();
+    if sigma.len() < r || sigma.iter().any(|&s| !(s > 0.0)) {
         return Err(Error::NoConvergence("the refit in the Gram's subspace"));
     }
-    let wr = svd.V();
-    let v: Mat<f64> = &gram.v * wr;
-    let yv: Mat<f64> = rz.as_ref().subcols(r, r) * wr;
-    let x0 = rz.as_ref().col(2 * r);
-    let dmd = dmd_in_factor(svd.U(), yv, &sigma, x0, options.dmd.modes, rows)?;
+    let wr = svd.V().subcols(0, r);
+    let v: Mat<f64> = basis * wr;
+    let yv: Mat<f64> = rz.as_ref().subcols(k, k) * wr;
+    let x0 = rz.as_ref().col(2 * k);
+    let dmd = dmd_in_factor(
+        svd.U().subcols(0, r),
+        yv,
+        &sigma,
+        x0,
+        options.dmd.modes,
+        rows,
+    )?;
     Ok(Solved::with_svd_accuracy(v, sigma, dmd, q))
 }
 
@@ -1505,7 +1519,7 @@ const SLOW_EDGE_FACTOR: f64 = 10.0;
 enum Force {
     /// The Gram fit where its estimate resolves the slow modes.
     No,
-    /// At least the refit in the Gram's subspace ([`solve_in_gram_subspace`]).
+    /// At least the refit in the Gram's subspace ([`solve_in_subspace`]).
     Refine,
     /// The explicit data ([`solve_explicit`]).
     Explicit,
@@ -1603,24 +1617,50 @@ fn gram_slow_error(
     }
 }
 
-/// Whether [`solve_in_gram_subspace`] is worth trying before
+/// Whether [`solve_in_subspace`] is worth trying before
 /// [`solve_explicit`] for a bin of `len` columns and rank `r`: its QR has
 /// `2r + 1` columns against `L` (and it needs no `L × L` SVD).
 fn subspace_refit_pays(len: usize, r: usize) -> bool {
     len > 64 && 10 * (2 * r + 1) < 7 * len
 }
 
-/// The refit in the Gram's subspace ([`solve_in_gram_subspace`]) of a Gram
-/// fit whose estimated slow-mode error is too large, when it confirms the
-/// Gram fit: the slow-mode counts agree and the two fits' slow
-/// reconstructions (bin columns `0` and `L − 1`) differ by at most
-/// [`SLOW_MODE_TOLERANCE`] of the refit's first-column residual, and the
-/// Gram resolves its subspace at the rank cut ([`gram_cut_angle`] at most
-/// [`CUT_ANGLE_LIMIT`]); `None` otherwise (then the caller takes
-/// [`solve_explicit`]). The difference measures what the Gram's error
-/// estimate bounds — its `Σ⁻¹`-weighted mixing inside the subspace, which
-/// the refit does not have; the angle, what the refit shares with the Gram
-/// fit. The refit then counts as an SVD fit (no slow error for
+/// The rank `k > r` of the enlarged subspace of [`confirm_in_gram_subspace`]
+/// for a bin of `len` columns (`nx = len − 1` eigenvalues) and rank `r`:
+/// `r/8` more eigenvectors, at least 16 and at most 64, when the refit
+/// still pays ([`subspace_refit_pays`]). At the benchmark's paper scale
+/// (rank 537 of 8200, noise-level eigenvalues at the cut), 64 more widen
+/// the gap `σ_r² − λ_{k+1}` 25–350 times over `σ_r² − λ_{r+1}` (the
+/// eigenvalues at ranks 536–538).
+fn enlarged_rank(len: usize, r: usize) -> Option<usize> {
+    let k = (r + (r / 8).clamp(16, 64)).min(len - 1);
+    (k > r && subspace_refit_pays(len, k)).then_some(k)
+}
+
+/// The refit in the Gram's subspace ([`solve_in_subspace`]) of a Gram fit
+/// whose estimated slow-mode error is too large, when it is confirmed;
+/// `None` otherwise (then the caller takes [`solve_explicit`]). Two ways:
+///
+/// - **In the Gram fit's subspace** `V`, where the Gram resolves it (the
+///   angle at the rank cut, [`gram_cut_angle`], at most
+///   [`CUT_ANGLE_LIMIT`]): confirmed when it agrees with the Gram fit
+///   ([`slow_fits_agree`]). The difference measures what the Gram's error
+///   estimate bounds — its `Σ⁻¹`-weighted mixing inside the subspace, which
+///   the refit does not have; the angle, what the refit shares with the
+///   Gram fit.
+/// - **In a wider subspace**, where the Gram's error may turn `V` too far
+///   towards the discarded directions (the angle above the limit, as for a
+///   large offset, whose energy sets the Gram's error): the Gram's top `k`
+///   eigenvectors ([`enlarged_rank`]; the Gram is decomposed again), whose
+///   angle `δ/(σ_r² − λ_{k+1})` to the data's top-`r` subspace must be at
+///   most the limit. The refit takes the top `r` triplets in that span and
+///   is confirmed when it agrees with the refit in the span of the first
+///   `(r + k)/2` (a subspace error would differ between the two; the Gram
+///   fit itself is what the check found inaccurate). At the benchmark's
+///   paper scale on an offset of 50 (angle 3.8·10⁻² at rank 537): refits
+///   at `k` = 569, 601 and 665 agree to 6·10⁻¹¹ in `r_0` and are
+///   9·10⁻¹⁰ from the explicit fit's.
+///
+/// The refit then counts as an SVD fit (no slow error for
 /// [`refits_needed`]: the explicit path would have the same rounding).
 fn confirm_in_gram_subspace(
     ops: &HankelOps,
@@ -1629,42 +1669,101 @@ fn confirm_in_gram_subspace(
     options: &MrdmdOptions,
     gram: &Solved,
 ) -> Option<Solved> {
-    let refit = solve_in_gram_subspace(ops, corr, data, options, gram).ok()?;
-    let slow_g = slow_indices(&gram.eigenvalues, options.max_cycles, data.len);
-    let slow_r = slow_indices(&refit.eigenvalues, options.max_cycles, data.len);
-    if slow_g.len() != slow_r.len() {
+    let r = gram.sigma.len();
+    let angle = gram_cut_angle(gram, gram.next_eigenvalue);
+    if angle <= CUT_ANGLE_LIMIT {
+        let refit = solve_in_subspace(ops, corr, data, options, &gram.v, r).ok()?;
+        let agree = slow_fits_agree(ops, corr, data, options, gram, &refit, "the Gram fit's");
+        if trace_on() {
+            eprintln!(
+                "mrdmd trace: ({} columns, angle at the rank cut {angle:.1e}, limit {CUT_ANGLE_LIMIT:.0e})",
+                data.len
+            );
+        }
+        return agree.then_some(refit);
+    }
+    let k = enlarged_rank(data.len, r);
+    if trace_on() {
+        eprintln!(
+            "mrdmd trace: refit in the Gram's subspace ({} columns): angle at the rank cut {angle:.1e} (limit {CUT_ANGLE_LIMIT:.0e}); {}",
+            data.len,
+            k.map_or("no wider subspace pays".to_string(), |k| format!(
+                "the Gram's top {k} eigenvectors"
+            ))
+        );
+    }
+    let k = k?;
+    let (vals, ve) = symeig::top_eigen(data.gram(ops), data.len - 1, |_| k).ok()?;
+    if ve.ncols() != k {
         return None;
+    }
+    let angle = gram_cut_angle(gram, vals.get(k).map_or(0.0, |l| l.max(0.0)));
+    if trace_on() {
+        eprintln!("mrdmd trace: angle at rank {k}: {angle:.1e}");
+    }
+    if !(angle <= CUT_ANGLE_LIMIT) {
+        return None;
+    }
+    let wide = solve_in_subspace(ops, corr, data, options, &ve, r).ok()?;
+    let half = ve.subcols(0, (r + k) / 2).to_owned();
+    let narrow = solve_in_subspace(ops, corr, data, options, &half, r).ok()?;
+    let what = format!("the refit's in {} eigenvectors", half.ncols());
+    slow_fits_agree(ops, corr, data, options, &narrow, &wide, &what).then_some(wide)
+}
+
+/// Whether the refit `refit` confirms the fit `other` of the same bin: the
+/// same slow-mode count and slow reconstructions (bin columns `0` and
+/// `L − 1`) within [`SLOW_MODE_TOLERANCE`] of the refit's first-column
+/// residual. `what` names `other` in the trace.
+fn slow_fits_agree(
+    ops: &HankelOps,
+    corr: &[Correction],
+    data: &BinData,
+    options: &MrdmdOptions,
+    other: &Solved,
+    refit: &Solved,
+    what: &str,
+) -> bool {
+    let slow_o = slow_indices(&other.eigenvalues, options.max_cycles, data.len);
+    let slow_r = slow_indices(&refit.eigenvalues, options.max_cycles, data.len);
+    if slow_o.len() != slow_r.len() {
+        if trace_on() {
+            eprintln!("mrdmd trace: refit: slow-mode counts differ from {what}");
+        }
+        return false;
     }
     let at = |j: usize| {
         (
-            slow_reconstruction(ops, corr, data, options, gram, &slow_g, j),
-            slow_reconstruction(ops, corr, data, options, &refit, &slow_r, j),
+            slow_reconstruction(ops, corr, data, options, other, &slow_o, j),
+            slow_reconstruction(ops, corr, data, options, refit, &slow_r, j),
         )
     };
-    let (g0, r0) = at(0);
-    let (gl, rl) = at(data.len - 1);
-    let measured = l2_distance(&g0, &r0).max(l2_distance(&gl, &rl));
+    let (o0, r0) = at(0);
+    let (ol, rl) = at(data.len - 1);
+    let measured = l2_distance(&o0, &r0).max(l2_distance(&ol, &rl));
     let x0 = first_column(ops, corr, data);
     let nres = l2_distance(&x0, &r0);
     let bound = SLOW_MODE_TOLERANCE * nres;
-    let angle = gram_cut_angle(gram);
     if trace_on() {
         eprintln!(
-            "mrdmd trace: refit in the Gram's subspace ({} columns): slow reconstructions differ from the Gram fit's by {measured:.1e} (tolerance {bound:.1e}), angle at the rank cut {angle:.1e} (limit {CUT_ANGLE_LIMIT:.0e})",
-            data.len
+            "mrdmd trace: refit in the Gram's subspace ({} columns, rank {}): slow reconstructions differ from {what} by {measured:.1e} (tolerance {bound:.1e})",
+            data.len,
+            refit.sigma.len()
         );
     }
-    (measured <= bound && angle <= CUT_ANGLE_LIMIT).then_some(refit)
+    measured <= bound
 }
 
-/// Largest angle by which the Gram's eigenvalue error `δ` can turn a
-/// retained direction towards the discarded ones (Davis–Kahan):
-/// `δ/(σ_r² − λ_{r+1})`, infinite when the gap is not positive.
-fn gram_cut_angle(gram: &Solved) -> f64 {
+/// Largest angle by which the Gram's eigenvalue error `δ` can turn the
+/// top-`r` right singular subspace of the data out of the span of the
+/// Gram's top eigenvectors up to the next eigenvalue `next` (Davis–Kahan):
+/// `δ/(σ_r² − next)` (`next = λ_{r+1}`: the Gram fit's own subspace),
+/// infinite when the gap is not positive.
+fn gram_cut_angle(gram: &Solved, next: f64) -> f64 {
     let (Some(delta), Some(&s)) = (gram.gram_error, gram.sigma.last()) else {
         return f64::INFINITY;
     };
-    let gap = s * s - gram.next_eigenvalue;
+    let gap = s * s - next;
     if gap > 0.0 {
         delta / gap
     } else {
