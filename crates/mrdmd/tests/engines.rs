@@ -493,7 +493,8 @@ fn tones_on_offset(
 /// `CUT_ANGLE_LIMIT`; a large offset or trend sets `δ`), the level-0 bin is
 /// refitted in the span of more of the Gram's eigenvectors, not from its
 /// explicit data (as it was until 2026-12-17), and still matches the
-/// dense engine (`r_0` within 1.1·10⁻⁸ on these signals).
+/// dense engine, with projected and with exact modes (`r_i` within
+/// 1.1·10⁻⁸ on these signals).
 #[test]
 fn refits_in_a_wider_subspace_match_dense() {
     for (n, d, f, offset_trend, noise, seed, rank) in [
@@ -544,14 +545,16 @@ fn refits_in_a_wider_subspace_match_dense() {
         ),
     ] {
         let y = tones_on_offset(n, f, offset_trend, noise, seed);
-        let opts = options(rank, ModeKind::Projected, 4);
-        let what = format!(
-            "two tones n={n} d={d} offset and trend {offset_trend:?} noise {noise:.1e} seed {seed} {rank:?}"
-        );
-        compare(&y, d, &opts, &Request::default(), &what);
-        let h = HankelEngine::default()
-            .decompose(&y, d, &opts, &Request::default())
-            .unwrap();
-        assert_eq!(h.levels[0][0].fit, Fit::Refined, "{what}");
+        for modes in [ModeKind::Projected, ModeKind::Exact] {
+            let opts = options(rank, modes, 4);
+            let what = format!(
+                "two tones n={n} d={d} offset and trend {offset_trend:?} noise {noise:.1e} seed {seed} {rank:?} {modes:?}"
+            );
+            compare(&y, d, &opts, &Request::default(), &what);
+            let h = HankelEngine::default()
+                .decompose(&y, d, &opts, &Request::default())
+                .unwrap();
+            assert_eq!(h.levels[0][0].fit, Fit::Refined, "{what}");
+        }
     }
 }
