@@ -1671,35 +1671,30 @@ fn confirm_in_gram_subspace(
 ) -> Option<Solved> {
     let r = gram.sigma.len();
     let angle = gram_cut_angle(gram, gram.next_eigenvalue);
-    if angle <= CUT_ANGLE_LIMIT {
-        let refit = solve_in_subspace(ops, corr, data, options, &gram.v, r).ok()?;
-        let agree = slow_fits_agree(ops, corr, data, options, gram, &refit, "the Gram fit's");
-        if trace_on() {
-            eprintln!(
-                "mrdmd trace: ({} columns, angle at the rank cut {angle:.1e}, limit {CUT_ANGLE_LIMIT:.0e})",
-                data.len
-            );
-        }
-        return agree.then_some(refit);
-    }
-    let k = enlarged_rank(data.len, r);
     if trace_on() {
         eprintln!(
-            "mrdmd trace: refit in the Gram's subspace ({} columns): angle at the rank cut {angle:.1e} (limit {CUT_ANGLE_LIMIT:.0e}); {}",
-            data.len,
-            k.map_or("no wider subspace pays".to_string(), |k| format!(
-                "the Gram's top {k} eigenvectors"
-            ))
+            "mrdmd trace: refit in the Gram's subspace ({} columns): angle at the rank cut {angle:.1e} (limit {CUT_ANGLE_LIMIT:.0e})",
+            data.len
         );
     }
-    let k = k?;
+    if angle <= CUT_ANGLE_LIMIT {
+        let refit = solve_in_subspace(ops, corr, data, options, &gram.v, r).ok()?;
+        return slow_fits_agree(ops, corr, data, options, gram, &refit, "the Gram fit's")
+            .then_some(refit);
+    }
+    let Some(k) = enlarged_rank(data.len, r) else {
+        if trace_on() {
+            eprintln!("mrdmd trace: no wider subspace pays");
+        }
+        return None;
+    };
     let (vals, ve) = symeig::top_eigen(data.gram(ops), data.len - 1, |_| k).ok()?;
     if ve.ncols() != k {
         return None;
     }
     let angle = gram_cut_angle(gram, vals.get(k).map_or(0.0, |l| l.max(0.0)));
     if trace_on() {
-        eprintln!("mrdmd trace: angle at rank {k}: {angle:.1e}");
+        eprintln!("mrdmd trace: the Gram's top {k} eigenvectors: angle {angle:.1e}");
     }
     if !(angle <= CUT_ANGLE_LIMIT) {
         return None;
