@@ -325,15 +325,27 @@ pub(crate) struct RealForm {
 
 /// [`eigen_unit`] with its [`RealForm`].
 pub(crate) fn eigen_unit_real_form(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<c64>, RealForm)> {
-    use faer::diag::Diag;
-    use faer::dyn_stack::{MemBuffer, MemStack};
-    use faer::linalg::evd::{self, ComputeEigenvectors};
-    let r = a.nrows();
-    let par = if r >= EIGEN_PARALLEL_MIN {
+    let par = if a.nrows() >= EIGEN_PARALLEL_MIN {
         faer::get_global_parallelism()
     } else {
         faer::Par::Seq
     };
+    eigen_unit_real_form_on(a, par)
+}
+
+/// [`eigen_unit_real_form`] with the given parallelism (`Par::Seq` where
+/// the other core has work of its own: faer's real Schur form gains
+/// nothing from a second thread at `n = 1579` and `2997` on the project's
+/// Intel machine, 2.6 s and 16.4 s on one thread against 3.0 s and 16.6 s
+/// on two).
+pub(crate) fn eigen_unit_real_form_on(
+    a: MatRef<'_, f64>,
+    par: faer::Par,
+) -> Result<(Vec<c64>, Mat<c64>, RealForm)> {
+    use faer::diag::Diag;
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::evd::{self, ComputeEigenvectors};
+    let r = a.nrows();
     let mut u = Mat::<f64>::zeros(r, r);
     let (mut s_re, mut s_im) = (Diag::<f64>::zeros(r), Diag::<f64>::zeros(r));
     let params: faer::Spec<evd::EvdParams, f64> = schur_tuning().into();

@@ -69,8 +69,10 @@ pub(crate) mod two_stage;
 use faer::linalg::matmul::triangular::BlockStructure;
 use faer::{c64, Mat, MatRef, Side};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
 
-use crate::dmd::{eig_ln, eig_pow, eigen_unit_real_form, RealForm};
+use crate::dmd::{eig_ln, eig_pow, eigen_unit_real_form, eigen_unit_real_form_on, RealForm};
 use crate::engine::{validate, BinSummary, Decomposition, Fit, Request, TimeDelayMrdmd};
 use crate::error::{Error, Result};
 use crate::mrdmd::{array_split, effective_max_level, needed_bins, MrdmdOptions};
@@ -236,6 +238,60 @@ struct FittedBin {
     /// pass, which resumes from it instead of solving the bin's Gram again
     /// when the bin's data are unchanged (see [`HankelEngine`]'s passes).
     gram_fit: Option<Solved>,
+}
+
+/// Smallest retained rank whose `Ã` eigen-decomposition runs with the next
+/// level's first bin fitted beside it ([`Speculation`]). faer's real Schur
+/// form gains nothing from a second thread (2997 × 2997: 16.4 s on one
+/// thread, 16.6 s on two), so from about this order (≈ 1 s) the other core
+/// is idle long enough to fit a bin.
+const SPECULATE_MIN_RANK: usize = 1000;
+
+/// The next level's first bin, fitted while this bin's `Ã` is decomposed
+/// on one core. The fit assumes the corrections as they are before this
+/// level; the level loop keeps it only when no bin of this level subtracts
+/// anything (no slow modes), i.e. when the next level's data are exactly
+/// those it assumed, so the result is the one a later fit would give.
+/// `cancel` is set as soon as this bin's eigenvalues show slow modes: the
+/// speculative fit then stops at its next check and is discarded.
+struct Speculation<'a> {
+    /// The speculative fit (`fit_bin` with [`Beside::Speculative`]).
+    fit: &'a (dyn Fn(&AtomicBool) -> Result<FittedBin> + Sync),
+    result: Mutex<Option<Result<FittedBin>>>,
+    cancel: AtomicBool,
+    min_rank: usize,
+}
+
+impl Speculation<'_> {
+    fn run(&self) {
+        let out = (self.fit)(&self.cancel);
+        *self.result.lock().unwrap_or_else(|e| e.into_inner()) = Some(out);
+    }
+
+    fn ran(&self) -> bool {
+        self.result
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .is_some()
+    }
+}
+
+/// What a bin's fit runs beside it or under.
+#[derive(Clone, Copy)]
+enum Beside<'a> {
+    /// Nothing.
+    Nothing,
+    /// The next level's first bin, during a large `Ã`'s eigen-decomposition.
+    Next(&'a Speculation<'a>),
+    /// The fit is itself speculative: it stops early (a meaningless result
+    /// the caller discards) once the flag is set.
+    Speculative(&'a AtomicBool),
+}
+
+impl Beside<'_> {
+    fn cancelled(&self) -> bool {
+        matches!(self, Beside::Speculative(flag) if flag.load(Ordering::Relaxed))
+    }
 }
 
 impl FittedBin {
@@ -1124,7 +1180,7 @@ fn solve_by_gram(
     data: &BinData,
     options: &MrdmdOptions,
     (level, index): (usize, usize),
-    mode: HankelMode,
+    (mode, beside): (HankelMode, Beside<'_>),
     trace: &Trace,
 ) -> Result<Option<Solved>> {
     let rows = ops.d + 1;
@@ -1158,6 +1214,9 @@ fn solve_by_gram(
             let mut chosen = 0usize;
             let mut resolved = true;
             let (vals, v) = symeig::top_eigen(g, nx, |vals| {
+                if beside.cancelled() {
+                    return 0;
+                }
                 let vals = &vals[..n_sigma];
                 let sigma: Vec<f64> = vals.iter().map(|&l| l.max(0.0).sqrt()).collect();
                 chosen = retained_rank(&rank_rule, &sigma, rows, nx);
@@ -1182,6 +1241,10 @@ fn solve_by_gram(
     if r == 0 {
         return Ok(Some(Solved::without_modes(v, sigma, resolution)));
     }
+    if beside.cancelled() {
+        // a discarded speculative fit: stop here
+        return Ok(Some(Solved::without_modes(v, Vec::new(), resolution)));
+    }
     let use_operator = mode == HankelMode::Fast && nx > FAST_MIN_COLUMNS;
 
     // 2. Ã = Σ⁻¹ Vᵀ XᵀȲ V Σ⁻¹ (projected modes: `atilde_by_shift`, one FFT
@@ -1205,8 +1268,29 @@ fn solve_by_gram(
         atilde_by_shift(&v, &sigma, &apply(0, 1, &unit_column(nx, nx - 1)))
     };
     trace.mark("XᵀȲ V Σ⁻¹, Ã");
-    let (eigenvalues, w, rf) = eigen_unit_real_form(atilde.as_ref())?;
-    trace.mark("eigen-decomposition of Ã");
+    let (eigenvalues, w, rf) = match beside {
+        Beside::Next(next) if r >= next.min_rank && !next.ran() => {
+            let (eig, ()) = rayon::join(
+                || {
+                    let eig = eigen_unit_real_form_on(atilde.as_ref(), faer::Par::Seq);
+                    if let Ok((vals, ..)) = &eig {
+                        if !slow_indices(vals, options.max_cycles, data.len).is_empty() {
+                            next.cancel.store(true, Ordering::Relaxed);
+                        }
+                    }
+                    eig
+                },
+                || next.run(),
+            );
+            trace.mark("eigen-decomposition of Ã (the next level's first bin beside it)");
+            eig?
+        }
+        _ => {
+            let eig = eigen_unit_real_form(atilde.as_ref())?;
+            trace.mark("eigen-decomposition of Ã");
+            eig
+        }
+    };
     // 3. amplitudes. Projected: B = X V Σ⁻¹ = U has orthonormal columns (V
     //    holds eigenvectors of XᵀX), BᵀB = I. Exact: B = Ȳ V Σ⁻¹. Either way
     //    Bᵀx₀ = Σ⁻¹ Vᵀ (column 0 of XᵀX or of ȲᵀX).
@@ -1828,6 +1912,7 @@ fn fit_bin(
     want_modes: bool,
     (mode, force): (HankelMode, Force),
     prior_gram: Option<Solved>,
+    beside: Beside<'_>,
 ) -> Result<FittedBin> {
     let trace = Trace::start(level, index, len);
     let data = BinData::new(corr, s, len);
@@ -1847,7 +1932,26 @@ fn fit_bin(
             trace.mark("Gram fit of the previous pass");
             Some(solved)
         }
-        None => solve_by_gram(ops, corr, &data, options, (level, index), mode, &trace)?,
+        None => solve_by_gram(
+            ops,
+            corr,
+            &data,
+            options,
+            (level, index),
+            (mode, beside),
+            &trace,
+        )?,
+    };
+    // a cancelled speculative fit ends here (as a bin without modes, which
+    // the caller discards)
+    let gram = if beside.cancelled() {
+        Some(Solved::without_modes(
+            Mat::zeros(nx, 0),
+            Vec::new(),
+            Some(0.0),
+        ))
+    } else {
+        gram
     };
     let (solved, fit) = match gram {
         None => (
@@ -2074,22 +2178,52 @@ impl TimeDelayMrdmd for HankelEngine {
         options: &MrdmdOptions,
         request: &Request,
     ) -> Result<Decomposition> {
-        self.decompose_in_passes(signal, delay, options, request, true)
+        self.decompose_in_passes(signal, delay, options, request, PassSettings::default())
+            .map(|(decomposition, _)| decomposition)
     }
 }
 
+/// How [`HankelEngine::decompose_in_passes`] runs: always the defaults, but
+/// for tests that check the result does not depend on them.
+#[derive(Debug, Clone, Copy)]
+struct PassSettings {
+    /// Whether a later pass resumes from the previous pass's fits at its
+    /// first forced level.
+    reuse: bool,
+    /// Smallest rank whose `Ã` eigen-decomposition has the next level's
+    /// first bin fitted beside it ([`SPECULATE_MIN_RANK`]; `usize::MAX`:
+    /// never).
+    speculate_min_rank: usize,
+}
+
+impl Default for PassSettings {
+    fn default() -> PassSettings {
+        PassSettings {
+            reuse: true,
+            speculate_min_rank: SPECULATE_MIN_RANK,
+        }
+    }
+}
+
+/// What [`HankelEngine::decompose_in_passes`] did besides its result.
+#[derive(Debug, Default, Clone, Copy)]
+struct PassStats {
+    /// Speculative fits of a next level's first bin that were kept.
+    speculative_kept: usize,
+    /// Those discarded (the level before subtracted slow modes).
+    speculative_discarded: usize,
+}
+
 impl HankelEngine {
-    /// [`TimeDelayMrdmd::decompose`]; `reuse`: whether a later pass resumes
-    /// from the previous pass's fits at its first forced level (always, but
-    /// for a test that checks the result does not depend on it).
+    /// [`TimeDelayMrdmd::decompose`] under the given settings.
     fn decompose_in_passes(
         &self,
         signal: &[f64],
         delay: usize,
         options: &MrdmdOptions,
         request: &Request,
-        reuse: bool,
-    ) -> Result<Decomposition> {
+        settings: PassSettings,
+    ) -> Result<(Decomposition, PassStats)> {
         let (_, n_snapshots) = validate(signal, delay, request)?;
         options.validate()?;
         let (max_level, clamped_from) = effective_max_level(n_snapshots, options.max_level)?;
@@ -2119,11 +2253,20 @@ impl HankelEngine {
         // unchanged). At the first forced level the data are unchanged too:
         // a bin forced as before is reused, a newly forced one resumes from
         // its Gram fit of the previous pass (`reuse`; off only in a test
-        // that checks the result is the same)
+        // that checks the result is the same). In the first pass, a level
+        // with one bin to fit fits the next level's first bin beside a large
+        // `Ã`'s eigen-decomposition ([`Speculation`]), kept when the level
+        // subtracts nothing.
         let force_of = |list: &[((usize, usize), Force)], key: (usize, usize)| {
             list.iter()
                 .find(|(k, _)| *k == key)
                 .map_or(Force::No, |f| f.1)
+        };
+        let stats = std::cell::Cell::new(PassStats::default());
+        let discard = || {
+            let mut s = stats.get();
+            s.speculative_discarded += 1;
+            stats.set(s);
         };
         let pass = |forced: &[((usize, usize), Force)],
                     was_forced: &[((usize, usize), Force)],
@@ -2133,6 +2276,8 @@ impl HankelEngine {
             let mut corr: Vec<Correction> = Vec::new();
             let mut levels: Vec<Vec<FittedBin>> = Vec::with_capacity(max_level + 1);
             let mut prior = prior.into_iter();
+            // a speculative fit of this level's first bin, from the level before
+            let mut carried: Option<((usize, usize), Result<FittedBin>)> = None;
             for l in 0..=max_level {
                 let before = prior.next();
                 let todo: Vec<(usize, usize, usize, usize)> = all[l]
@@ -2145,23 +2290,69 @@ impl HankelEngine {
                     Some(bins) if l < first_forced => bins,
                     before => {
                         let mut before: Vec<Option<FittedBin>> = match before {
-                            Some(bins) if l == first_forced && reuse => {
+                            Some(bins) if l == first_forced && settings.reuse => {
                                 bins.into_iter().map(Some).collect()
                             }
                             _ => Vec::new(),
                         };
                         before.resize_with(todo.len(), || None);
+                        // the next level's first bin, fitted beside this
+                        // level's only one (first pass)
+                        let next_bin = if forced.is_empty()
+                            && todo.len() == 1
+                            && l < max_level
+                            && settings.speculate_min_rank < usize::MAX
+                        {
+                            all[l + 1]
+                                .iter()
+                                .enumerate()
+                                .find(|(j, _)| needed[l + 1][*j])
+                                .map(|(j, &(s, len))| (l + 1, j, s, len))
+                        } else {
+                            None
+                        };
+                        let speculative_fit = |cancel: &AtomicBool| match next_bin {
+                            Some(b) => fit_bin(
+                                &ops,
+                                &corr,
+                                options,
+                                b,
+                                request.modes,
+                                (self.options.mode, Force::No),
+                                None,
+                                Beside::Speculative(cancel),
+                            ),
+                            None => Err(Error::InvalidParameter("no next bin".into())),
+                        };
+                        let speculation = next_bin.map(|_| Speculation {
+                            fit: &speculative_fit,
+                            result: Mutex::new(None),
+                            cancel: AtomicBool::new(false),
+                            min_rank: settings.speculate_min_rank,
+                        });
+                        let beside = speculation.as_ref().map_or(Beside::Nothing, Beside::Next);
+                        let had_carried = carried.is_some();
+                        let carried_here = Mutex::new(carried.take());
                         // Large bins parallelise inside (faer, FFT columns);
                         // many small bins parallelise across bins.
-                        todo.par_iter()
+                        let fitted = todo
+                            .par_iter()
                             .zip(before.into_par_iter())
                             .with_max_len(1)
                             .map(|(&b, old)| {
-                                let force = force_of(forced, (b.0, b.1));
-                                match old {
-                                    Some(old) if force == force_of(was_forced, (b.0, b.1)) => {
-                                        Ok(old)
+                                let key = (b.0, b.1);
+                                {
+                                    let mut c =
+                                        carried_here.lock().unwrap_or_else(|e| e.into_inner());
+                                    if c.as_ref().is_some_and(|(k, _)| *k == key) {
+                                        if let Some((_, done)) = c.take() {
+                                            return done;
+                                        }
                                     }
+                                }
+                                let force = force_of(forced, key);
+                                match old {
+                                    Some(old) if force == force_of(was_forced, key) => Ok(old),
                                     old => fit_bin(
                                         &ops,
                                         &corr,
@@ -2170,10 +2361,29 @@ impl HankelEngine {
                                         request.modes,
                                         (self.options.mode, force),
                                         old.and_then(|o| o.gram_fit),
+                                        beside,
                                     ),
                                 }
                             })
-                            .collect::<Result<_>>()?
+                            .collect::<Result<Vec<_>>>();
+                        match carried_here.into_inner().unwrap_or_else(|e| e.into_inner()) {
+                            Some(_) => discard(),
+                            None if had_carried => {
+                                let mut s = stats.get();
+                                s.speculative_kept += 1;
+                                stats.set(s);
+                            }
+                            None => {}
+                        }
+                        if let (Some(sp), Some(b)) = (speculation, next_bin) {
+                            let cancelled = sp.cancel.load(Ordering::Relaxed);
+                            match sp.result.into_inner().unwrap_or_else(|e| e.into_inner()) {
+                                Some(_) if cancelled => discard(),
+                                Some(done) => carried = Some(((b.0, b.1), done)),
+                                None => {}
+                            }
+                        }
+                        fitted?
                     }
                 };
                 // apply the level's subtractions: update old Q's, add new pairs
@@ -2220,6 +2430,15 @@ impl HankelEngine {
                         r: ops.gram_mul(&e_emb),
                         he,
                     });
+                }
+                // the speculative fit assumed the corrections unchanged
+                if !new_corr.is_empty() && carried.take().is_some() {
+                    discard();
+                }
+                if trace_on() {
+                    if let Some(((l1, j), _)) = &carried {
+                        eprintln!("mrdmd trace: level {l1} bin {j}: the fit beside level {l}'s is kept (level {l} subtracts nothing)");
+                    }
                 }
                 corr.extend(new_corr);
                 levels.push(fitted);
@@ -2276,16 +2495,19 @@ impl HankelEngine {
             .into_iter()
             .map(|bins| bins.into_iter().map(|b| b.summary).collect())
             .collect();
-        Ok(Decomposition {
-            engine: self.name(),
-            delay,
-            n_snapshots,
-            max_level,
-            clamped_from,
-            levels,
-            residuals,
-            components,
-        })
+        Ok((
+            Decomposition {
+                engine: self.name(),
+                delay,
+                n_snapshots,
+                max_level,
+                clamped_from,
+                levels,
+                residuals,
+                components,
+            },
+            stats.get(),
+        ))
     }
 }
 
@@ -2608,11 +2830,22 @@ mod tests {
             let what = format!("n {n} d {d} offset {offset} all bins {}", request.all_bins);
             let engine = HankelEngine::default();
             let resumed = engine
-                .decompose_in_passes(&y, d, &opts, &request, true)
-                .unwrap();
+                .decompose_in_passes(&y, d, &opts, &request, PassSettings::default())
+                .unwrap()
+                .0;
             let again = engine
-                .decompose_in_passes(&y, d, &opts, &request, false)
-                .unwrap();
+                .decompose_in_passes(
+                    &y,
+                    d,
+                    &opts,
+                    &request,
+                    PassSettings {
+                        reuse: false,
+                        ..PassSettings::default()
+                    },
+                )
+                .unwrap()
+                .0;
             assert_eq!(resumed.levels.len(), again.levels.len(), "{what}");
             let mut forced = 0;
             for (a, b) in resumed
@@ -2643,6 +2876,85 @@ mod tests {
         assert!(
             refined_level0 >= 2,
             "level 0 was refined in {refined_level0} cases"
+        );
+    }
+
+    /// Fitting the next level's first bin beside a bin's `Ã`
+    /// eigen-decomposition ([`Speculation`], here from rank 1 on) gives, bit
+    /// for bit, what fitting it afterwards gives: kept where the level
+    /// subtracts nothing (two tones and noise), discarded where it has slow
+    /// modes (the same on an offset), for `r_0` and for every bin with
+    /// components, projected and exact modes.
+    #[test]
+    fn fits_beside_the_eigen_decomposition_change_nothing() {
+        let every_bin = Request {
+            snapshots: vec![0, 500, 799],
+            all_bins: true,
+            components: true,
+            modes: true,
+        };
+        let (mut kept, mut discarded) = (0, 0);
+        for (offset, modes, request) in [
+            (0.0, ModeKind::Projected, Request::default()),
+            (0.0, ModeKind::Exact, every_bin.clone()),
+            (5.0, ModeKind::Projected, Request::default()),
+            (5.0, ModeKind::Exact, every_bin),
+        ] {
+            let opts = MrdmdOptions {
+                dmd: crate::DmdOptions {
+                    rank: Rank::OptimalHardThreshold,
+                    modes,
+                },
+                max_level: 6,
+                max_cycles: 1.0,
+            };
+            let (n, d) = (2000, 1200);
+            let y = tones_on_offset(n, offset);
+            let what = format!("offset {offset} {modes:?} all bins {}", request.all_bins);
+            let engine = HankelEngine::default();
+            let run = |min_rank: usize| {
+                let settings = PassSettings {
+                    speculate_min_rank: min_rank,
+                    ..PassSettings::default()
+                };
+                engine
+                    .decompose_in_passes(&y, d, &opts, &request, settings)
+                    .unwrap()
+            };
+            let (beside, stats) = run(1);
+            let (after, none) = run(usize::MAX);
+            assert_eq!(none.speculative_kept + none.speculative_discarded, 0);
+            kept += stats.speculative_kept;
+            discarded += stats.speculative_discarded;
+            if offset == 0.0 {
+                assert!(stats.speculative_kept > 0, "{what}: {stats:?}");
+            } else {
+                assert!(stats.speculative_discarded > 0, "{what}: {stats:?}");
+            }
+            assert_eq!(beside.levels.len(), after.levels.len(), "{what}");
+            for (a, b) in beside
+                .levels
+                .iter()
+                .flatten()
+                .zip(after.levels.iter().flatten())
+            {
+                let at = format!("{what}: level {} bin {}", a.level, a.index);
+                assert_eq!(
+                    (a.level, a.index, a.rank, a.fit),
+                    (b.level, b.index, b.rank, b.fit),
+                    "{at}"
+                );
+                assert_eq!(a.eigenvalues, b.eigenvalues, "{at}");
+                assert_eq!(a.slow, b.slow, "{at}");
+                assert_eq!(a.slow_amplitudes, b.slow_amplitudes, "{at}");
+                assert_eq!(a.slow_modes, b.slow_modes, "{at}");
+            }
+            assert_eq!(beside.residuals, after.residuals, "{what}");
+            assert_eq!(beside.components, after.components, "{what}");
+        }
+        assert!(
+            kept >= 2 && discarded >= 2,
+            "kept {kept}, discarded {discarded}"
         );
     }
 }
