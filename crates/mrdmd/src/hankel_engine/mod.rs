@@ -2879,6 +2879,51 @@ mod tests {
         );
     }
 
+    /// Runs `y` with the next level's first bin fitted beside every `Ã`
+    /// (rank threshold 1) and without it, asserts the two results are the
+    /// same bit for bit and returns what the speculation did.
+    fn same_with_and_without_fits_beside(
+        engine: HankelEngine,
+        (y, d): (&[f64], usize),
+        opts: &MrdmdOptions,
+        request: &Request,
+        what: &str,
+    ) -> PassStats {
+        let run = |min_rank: usize| {
+            let settings = PassSettings {
+                speculate_min_rank: min_rank,
+                ..PassSettings::default()
+            };
+            engine
+                .decompose_in_passes(y, d, opts, request, settings)
+                .unwrap()
+        };
+        let (beside, stats) = run(1);
+        let (after, none) = run(usize::MAX);
+        assert_eq!(none.speculative_kept + none.speculative_discarded, 0);
+        assert_eq!(beside.levels.len(), after.levels.len(), "{what}");
+        for (a, b) in beside
+            .levels
+            .iter()
+            .flatten()
+            .zip(after.levels.iter().flatten())
+        {
+            let at = format!("{what}: level {} bin {}", a.level, a.index);
+            assert_eq!(
+                (a.level, a.index, a.rank, a.fit),
+                (b.level, b.index, b.rank, b.fit),
+                "{at}"
+            );
+            assert_eq!(a.eigenvalues, b.eigenvalues, "{at}");
+            assert_eq!(a.slow, b.slow, "{at}");
+            assert_eq!(a.slow_amplitudes, b.slow_amplitudes, "{at}");
+            assert_eq!(a.slow_modes, b.slow_modes, "{at}");
+        }
+        assert_eq!(beside.residuals, after.residuals, "{what}");
+        assert_eq!(beside.components, after.components, "{what}");
+        stats
+    }
+
     /// Fitting the next level's first bin beside a bin's `Ã`
     /// eigen-decomposition ([`Speculation`], here from rank 1 on) gives, bit
     /// for bit, what fitting it afterwards gives: kept where the level
@@ -2908,22 +2953,15 @@ mod tests {
                 max_level: 6,
                 max_cycles: 1.0,
             };
-            let (n, d) = (2000, 1200);
-            let y = tones_on_offset(n, offset);
+            let y = tones_on_offset(2000, offset);
             let what = format!("offset {offset} {modes:?} all bins {}", request.all_bins);
-            let engine = HankelEngine::default();
-            let run = |min_rank: usize| {
-                let settings = PassSettings {
-                    speculate_min_rank: min_rank,
-                    ..PassSettings::default()
-                };
-                engine
-                    .decompose_in_passes(&y, d, &opts, &request, settings)
-                    .unwrap()
-            };
-            let (beside, stats) = run(1);
-            let (after, none) = run(usize::MAX);
-            assert_eq!(none.speculative_kept + none.speculative_discarded, 0);
+            let stats = same_with_and_without_fits_beside(
+                HankelEngine::default(),
+                (&y, 1200),
+                &opts,
+                &request,
+                &what,
+            );
             kept += stats.speculative_kept;
             discarded += stats.speculative_discarded;
             if offset == 0.0 {
@@ -2931,29 +2969,84 @@ mod tests {
             } else {
                 assert!(stats.speculative_discarded > 0, "{what}: {stats:?}");
             }
-            assert_eq!(beside.levels.len(), after.levels.len(), "{what}");
-            for (a, b) in beside
-                .levels
-                .iter()
-                .flatten()
-                .zip(after.levels.iter().flatten())
-            {
-                let at = format!("{what}: level {} bin {}", a.level, a.index);
-                assert_eq!(
-                    (a.level, a.index, a.rank, a.fit),
-                    (b.level, b.index, b.rank, b.fit),
-                    "{at}"
-                );
-                assert_eq!(a.eigenvalues, b.eigenvalues, "{at}");
-                assert_eq!(a.slow, b.slow, "{at}");
-                assert_eq!(a.slow_amplitudes, b.slow_amplitudes, "{at}");
-                assert_eq!(a.slow_modes, b.slow_modes, "{at}");
-            }
-            assert_eq!(beside.residuals, after.residuals, "{what}");
-            assert_eq!(beside.components, after.components, "{what}");
         }
         assert!(
             kept >= 2 && discarded >= 2,
+            "kept {kept}, discarded {discarded}"
+        );
+    }
+
+    /// The same on random signals: three damped or growing tones, noise of
+    /// 10⁻² … 10⁻⁵, a random offset or trend, every rank rule, projected
+    /// and exact modes, the exact and the fast engine (level 0 above
+    /// `FAST_MIN_COLUMNS`), `max_cycles` 1 and 2.
+    #[test]
+    fn fits_beside_on_random_signals_change_nothing() {
+        let mut next = rnd(2024);
+        let (mut kept, mut discarded) = (0, 0);
+        let rules = [
+            Rank::OptimalHardThreshold,
+            Rank::Fixed(12),
+            Rank::Energy(0.999),
+            Rank::Full,
+        ];
+        for case in 0..12 {
+            let (n, d) = if case % 4 == 3 {
+                (3000, 1000)
+            } else {
+                (1500, 900)
+            };
+            let noise = 10f64.powi(-2 - (case % 4) as i32);
+            let (offset, trend) = match case % 3 {
+                0 => (0.0, 0.0),
+                1 => (10.0 * next(), 0.0),
+                _ => (0.0, 4.0 * next()),
+            };
+            let tones: Vec<(f64, f64, f64)> = (0..3)
+                .map(|_| (0.02 + 0.3 * (next() + 0.5), 1e-4 * next(), next() + 0.5))
+                .collect();
+            let y: Vec<f64> = (0..n)
+                .map(|i| {
+                    let t = i as f64;
+                    let s: f64 = tones
+                        .iter()
+                        .map(|&(w, g, a)| a * (g * t).exp() * (w * t).cos())
+                        .sum();
+                    s + offset + trend * t / n as f64 + noise * next()
+                })
+                .collect();
+            let opts = MrdmdOptions {
+                dmd: crate::DmdOptions {
+                    rank: rules[(case + 1 + case / 4) % rules.len()],
+                    modes: if case % 2 == 0 {
+                        ModeKind::Projected
+                    } else {
+                        ModeKind::Exact
+                    },
+                },
+                max_level: 5,
+                max_cycles: 1.0 + (case % 5 == 4) as u8 as f64,
+            };
+            let engine = HankelEngine::new(if case % 4 == 3 {
+                HankelMode::Fast
+            } else {
+                HankelMode::Exact
+            });
+            let what = format!(
+                "case {case}: n {n} noise {noise:e} offset {offset:.2} trend {trend:.2} {opts:?}"
+            );
+            let stats = same_with_and_without_fits_beside(
+                engine,
+                (&y, d),
+                &opts,
+                &Request::default(),
+                &what,
+            );
+            kept += stats.speculative_kept;
+            discarded += stats.speculative_discarded;
+        }
+        assert!(
+            kept >= 6 && discarded >= 2,
             "kept {kept}, discarded {discarded}"
         );
     }
