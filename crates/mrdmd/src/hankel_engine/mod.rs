@@ -57,7 +57,9 @@
 //! # Memory
 //! One `L × L` Gram (the bin's) at a time, `N × (rank)` eigenvectors and
 //! `N × (2·slow)` correction factors: `8 N²` bytes at level 0 (538 MB at
-//! paper scale), never `8 (d+1) N`.
+//! paper scale), never `8 (d+1) N`. While a large `Ã` is decomposed, the
+//! next level's first bin (half as many columns: a quarter of the Gram) is
+//! fitted beside it ([`Speculation`]).
 
 pub(crate) mod krylov;
 pub(crate) mod last_merge;
