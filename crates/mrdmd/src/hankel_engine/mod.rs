@@ -249,19 +249,28 @@ struct FittedBin {
 /// is idle long enough to fit a bin.
 const SPECULATE_MIN_RANK: usize = 1000;
 
-/// The next level's first bin, fitted while this bin's `Ã` is decomposed
-/// on one core. The fit assumes the corrections as they are before this
-/// level; the level loop keeps it only when no bin of this level subtracts
-/// anything (no slow modes), i.e. when the next level's data are exactly
-/// those it assumed, so the result is the one a later fit would give.
-/// `cancel` is set as soon as this bin's eigenvalues show slow modes: the
-/// speculative fit then stops at its next check and is discarded.
+/// Speculative fits keyed by `(level, bin)`, in level order.
+type SpeculativeFits = Vec<((usize, usize), Result<FittedBin>)>;
+
+/// The next levels' first bins, fitted while this bin's `Ã` is decomposed
+/// on one core: level `l+1`'s, then, while the fits subtract nothing,
+/// `l+2`'s and so on (a chain that stops after the first fit with slow
+/// modes). The fits assume the corrections as they are before this level;
+/// the level loop keeps a fit only when no bin of any level before it
+/// subtracts anything (no slow modes), i.e. when its data are exactly those
+/// it assumed, so the result is the one a later fit would give. `cancel`
+/// is set as soon as this bin's eigenvalues show slow modes: the chain then
+/// stops at its next check and is discarded.
 struct Speculation<'a> {
-    /// The speculative fit (`fit_bin` with [`Beside::Speculative`]).
-    fit: &'a (dyn Fn(&AtomicBool) -> Result<FittedBin> + Sync),
-    result: Mutex<Option<Result<FittedBin>>>,
+    /// The chain of speculative fits (`fit_bin` with
+    /// [`Beside::Speculative`]).
+    fit: &'a (dyn Fn(&AtomicBool) -> SpeculativeFits + Sync),
+    result: Mutex<Option<SpeculativeFits>>,
     cancel: AtomicBool,
     min_rank: usize,
+    /// Whether `cancel` is set on slow modes (off only in a test that
+    /// checks the level loop's own check).
+    cancel_on_slow: bool,
 }
 
 impl Speculation<'_> {
@@ -1276,7 +1285,9 @@ fn solve_by_gram(
                 || {
                     let eig = eigen_unit_real_form_on(atilde.as_ref(), faer::Par::Seq);
                     if let Ok((vals, ..)) = &eig {
-                        if !slow_indices(vals, options.max_cycles, data.len).is_empty() {
+                        if next.cancel_on_slow
+                            && !slow_indices(vals, options.max_cycles, data.len).is_empty()
+                        {
                             next.cancel.store(true, Ordering::Relaxed);
                         }
                     }
@@ -2196,6 +2207,10 @@ struct PassSettings {
     /// first bin fitted beside it ([`SPECULATE_MIN_RANK`]; `usize::MAX`:
     /// never).
     speculate_min_rank: usize,
+    /// Whether a speculation is cancelled as soon as its level's
+    /// eigenvalues show slow modes (otherwise only the level loop's check
+    /// discards its fits).
+    cancel_on_slow: bool,
 }
 
 impl Default for PassSettings {
@@ -2203,6 +2218,7 @@ impl Default for PassSettings {
         PassSettings {
             reuse: true,
             speculate_min_rank: SPECULATE_MIN_RANK,
+            cancel_on_slow: true,
         }
     }
 }
@@ -2212,8 +2228,11 @@ impl Default for PassSettings {
 struct PassStats {
     /// Speculative fits of a next level's first bin that were kept.
     speculative_kept: usize,
-    /// Those discarded (the level before subtracted slow modes).
+    /// Those discarded (a level before subtracted slow modes).
     speculative_discarded: usize,
+    /// Chains cancelled because their level's eigenvalues showed slow modes
+    /// (their fits, if any had started, count as discarded).
+    speculations_cancelled: usize,
 }
 
 impl HankelEngine {
@@ -2278,8 +2297,9 @@ impl HankelEngine {
             let mut corr: Vec<Correction> = Vec::new();
             let mut levels: Vec<Vec<FittedBin>> = Vec::with_capacity(max_level + 1);
             let mut prior = prior.into_iter();
-            // a speculative fit of this level's first bin, from the level before
-            let mut carried: Option<((usize, usize), Result<FittedBin>)> = None;
+            // speculative fits of this and the next levels' first bins, from
+            // a level before
+            let mut carried: SpeculativeFits = Vec::new();
             for l in 0..=max_level {
                 let before = prior.next();
                 let todo: Vec<(usize, usize, usize, usize)> = all[l]
@@ -2298,43 +2318,67 @@ impl HankelEngine {
                             _ => Vec::new(),
                         };
                         before.resize_with(todo.len(), || None);
-                        // the next level's first bin, fitted beside this
+                        // this level's first bin, fitted beside the level
+                        // before's
+                        let mine = carried
+                            .first()
+                            .is_some_and(|(k, _)| Some(*k) == todo.first().map(|b| (b.0, b.1)))
+                            .then(|| carried.remove(0));
+                        // the next levels' first bins, fitted beside this
                         // level's only one (first pass)
-                        let next_bin = if forced.is_empty()
+                        let chain: Vec<(usize, usize, usize, usize)> = if forced.is_empty()
                             && todo.len() == 1
-                            && l < max_level
+                            && mine.is_none()
                             && settings.speculate_min_rank < usize::MAX
                         {
-                            all[l + 1]
-                                .iter()
-                                .enumerate()
-                                .find(|(j, _)| needed[l + 1][*j])
-                                .map(|(j, &(s, len))| (l + 1, j, s, len))
+                            (l + 1..=max_level)
+                                .filter_map(|k| {
+                                    all[k]
+                                        .iter()
+                                        .enumerate()
+                                        .find(|(j, _)| needed[k][*j])
+                                        .map(|(j, &(s, len))| (k, j, s, len))
+                                })
+                                .collect()
                         } else {
-                            None
+                            Vec::new()
                         };
-                        let speculative_fit = |cancel: &AtomicBool| match next_bin {
-                            Some(b) => fit_bin(
-                                &ops,
-                                &corr,
-                                options,
-                                b,
-                                request.modes,
-                                (self.options.mode, Force::No),
-                                None,
-                                Beside::Speculative(cancel),
-                            ),
-                            None => Err(Error::InvalidParameter("no next bin".into())),
+                        let speculative_fit = |cancel: &AtomicBool| {
+                            let mut out: SpeculativeFits = Vec::new();
+                            for &b in &chain {
+                                if cancel.load(Ordering::Relaxed) {
+                                    break;
+                                }
+                                let fit = fit_bin(
+                                    &ops,
+                                    &corr,
+                                    options,
+                                    b,
+                                    request.modes,
+                                    (self.options.mode, Force::No),
+                                    None,
+                                    Beside::Speculative(cancel),
+                                );
+                                // the chain's next fit assumes this one
+                                // subtracts nothing
+                                let stop = !matches!(&fit, Ok(f) if f.update.is_none());
+                                out.push(((b.0, b.1), fit));
+                                if stop {
+                                    break;
+                                }
+                            }
+                            out
                         };
-                        let speculation = next_bin.map(|_| Speculation {
+                        let speculation = (!chain.is_empty()).then(|| Speculation {
                             fit: &speculative_fit,
                             result: Mutex::new(None),
                             cancel: AtomicBool::new(false),
                             min_rank: settings.speculate_min_rank,
+                            cancel_on_slow: settings.cancel_on_slow,
                         });
                         let beside = speculation.as_ref().map_or(Beside::Nothing, Beside::Next);
-                        let had_carried = carried.is_some();
-                        let carried_here = Mutex::new(carried.take());
+                        let had_carried = mine.is_some();
+                        let carried_here = Mutex::new(mine);
                         // Large bins parallelise inside (faer, FFT columns);
                         // many small bins parallelise across bins.
                         let fitted = todo
@@ -2377,11 +2421,17 @@ impl HankelEngine {
                             }
                             None => {}
                         }
-                        if let (Some(sp), Some(b)) = (speculation, next_bin) {
+                        if let Some(sp) = speculation {
                             let cancelled = sp.cancel.load(Ordering::Relaxed);
-                            match sp.result.into_inner().unwrap_or_else(|e| e.into_inner()) {
-                                Some(_) if cancelled => discard(),
-                                Some(done) => carried = Some(((b.0, b.1), done)),
+                            let fits = sp.result.into_inner().unwrap_or_else(|e| e.into_inner());
+                            match fits {
+                                Some(fits) if cancelled => {
+                                    let mut s = stats.get();
+                                    s.speculations_cancelled += 1;
+                                    s.speculative_discarded += fits.len();
+                                    stats.set(s);
+                                }
+                                Some(fits) => carried = fits,
                                 None => {}
                             }
                         }
@@ -2433,13 +2483,13 @@ impl HankelEngine {
                         he,
                     });
                 }
-                // the speculative fit assumed the corrections unchanged
-                if !new_corr.is_empty() && carried.take().is_some() {
-                    discard();
+                // the speculative fits assumed the corrections unchanged
+                if !new_corr.is_empty() {
+                    carried.drain(..).for_each(|_| discard());
                 }
                 if trace_on() {
-                    if let Some(((l1, j), _)) = &carried {
-                        eprintln!("mrdmd trace: level {l1} bin {j}: the fit beside level {l}'s is kept (level {l} subtracts nothing)");
+                    if let Some(((l1, j), _)) = carried.first() {
+                        eprintln!("mrdmd trace: level {l1} bin {j}: the fit beside an earlier level's is kept (level {l} subtracts nothing)");
                     }
                 }
                 corr.extend(new_corr);
@@ -2881,57 +2931,70 @@ mod tests {
         );
     }
 
-    /// Runs `y` with the next level's first bin fitted beside every `Ã`
-    /// (rank threshold 1) and without it, asserts the two results are the
-    /// same bit for bit and returns what the speculation did.
+    /// Runs `y` with the next levels' first bins fitted beside every `Ã`
+    /// (rank threshold 1), once with speculations cancelled on slow modes
+    /// and once left to the level loop's check alone, and without them;
+    /// asserts the three results are the same bit for bit and returns what
+    /// the two speculating runs did.
     fn same_with_and_without_fits_beside(
         engine: HankelEngine,
         (y, d): (&[f64], usize),
         opts: &MrdmdOptions,
         request: &Request,
         what: &str,
-    ) -> PassStats {
-        let run = |min_rank: usize| {
+    ) -> (PassStats, PassStats) {
+        let run = |speculate_min_rank: usize, cancel_on_slow: bool| {
             let settings = PassSettings {
-                speculate_min_rank: min_rank,
+                speculate_min_rank,
+                cancel_on_slow,
                 ..PassSettings::default()
             };
             engine
                 .decompose_in_passes(y, d, opts, request, settings)
                 .unwrap()
         };
-        let (beside, stats) = run(1);
-        let (after, none) = run(usize::MAX);
-        assert_eq!(none.speculative_kept + none.speculative_discarded, 0);
-        assert_eq!(beside.levels.len(), after.levels.len(), "{what}");
-        for (a, b) in beside
-            .levels
-            .iter()
-            .flatten()
-            .zip(after.levels.iter().flatten())
-        {
-            let at = format!("{what}: level {} bin {}", a.level, a.index);
-            assert_eq!(
-                (a.level, a.index, a.rank, a.fit),
-                (b.level, b.index, b.rank, b.fit),
-                "{at}"
-            );
-            assert_eq!(a.eigenvalues, b.eigenvalues, "{at}");
-            assert_eq!(a.slow, b.slow, "{at}");
-            assert_eq!(a.slow_amplitudes, b.slow_amplitudes, "{at}");
-            assert_eq!(a.slow_modes, b.slow_modes, "{at}");
+        let (after, none) = run(usize::MAX, true);
+        assert_eq!(
+            none.speculative_kept + none.speculative_discarded + none.speculations_cancelled,
+            0
+        );
+        let mut stats = Vec::new();
+        for cancel_on_slow in [true, false] {
+            let (beside, s) = run(1, cancel_on_slow);
+            let what = format!("{what} (cancel on slow modes: {cancel_on_slow})");
+            assert_eq!(beside.levels.len(), after.levels.len(), "{what}");
+            for (a, b) in beside
+                .levels
+                .iter()
+                .flatten()
+                .zip(after.levels.iter().flatten())
+            {
+                let at = format!("{what}: level {} bin {}", a.level, a.index);
+                assert_eq!(
+                    (a.level, a.index, a.rank, a.fit),
+                    (b.level, b.index, b.rank, b.fit),
+                    "{at}"
+                );
+                assert_eq!(a.eigenvalues, b.eigenvalues, "{at}");
+                assert_eq!(a.slow, b.slow, "{at}");
+                assert_eq!(a.slow_amplitudes, b.slow_amplitudes, "{at}");
+                assert_eq!(a.slow_modes, b.slow_modes, "{at}");
+            }
+            assert_eq!(beside.residuals, after.residuals, "{what}");
+            assert_eq!(beside.components, after.components, "{what}");
+            stats.push(s);
         }
-        assert_eq!(beside.residuals, after.residuals, "{what}");
-        assert_eq!(beside.components, after.components, "{what}");
-        stats
+        (stats[0], stats[1])
     }
 
-    /// Fitting the next level's first bin beside a bin's `Ã`
+    /// Fitting the next levels' first bins beside a bin's `Ã`
     /// eigen-decomposition ([`Speculation`], here from rank 1 on) gives, bit
-    /// for bit, what fitting it afterwards gives: kept where the level
-    /// subtracts nothing (two tones and noise), discarded where it has slow
-    /// modes (the same on an offset), for `r_0` and for every bin with
-    /// components, projected and exact modes.
+    /// for bit, what fitting them afterwards gives: kept where the levels
+    /// before subtract nothing (two tones and noise), cancelled or discarded
+    /// where one has slow modes (the same on an offset), for `r_0` and for
+    /// every bin with components, projected and exact modes. Fails when the
+    /// level loop keeps a fit although a level before it subtracted slow
+    /// modes.
     #[test]
     fn fits_beside_the_eigen_decomposition_change_nothing() {
         let every_bin = Request {
@@ -2957,7 +3020,7 @@ mod tests {
             };
             let y = tones_on_offset(2000, offset);
             let what = format!("offset {offset} {modes:?} all bins {}", request.all_bins);
-            let stats = same_with_and_without_fits_beside(
+            let (stats, checked) = same_with_and_without_fits_beside(
                 HankelEngine::default(),
                 (&y, 1200),
                 &opts,
@@ -2965,11 +3028,13 @@ mod tests {
                 &what,
             );
             kept += stats.speculative_kept;
-            discarded += stats.speculative_discarded;
+            discarded += checked.speculative_discarded;
             if offset == 0.0 {
                 assert!(stats.speculative_kept > 0, "{what}: {stats:?}");
             } else {
-                assert!(stats.speculative_discarded > 0, "{what}: {stats:?}");
+                // level 0 has the offset's slow mode
+                assert!(stats.speculations_cancelled > 0, "{what}: {stats:?}");
+                assert!(checked.speculative_discarded > 0, "{what}: {checked:?}");
             }
         }
         assert!(
@@ -3037,7 +3102,7 @@ mod tests {
             let what = format!(
                 "case {case}: n {n} noise {noise:e} offset {offset:.2} trend {trend:.2} {opts:?}"
             );
-            let stats = same_with_and_without_fits_beside(
+            let (stats, checked) = same_with_and_without_fits_beside(
                 engine,
                 (&y, d),
                 &opts,
@@ -3045,7 +3110,7 @@ mod tests {
                 &what,
             );
             kept += stats.speculative_kept;
-            discarded += stats.speculative_discarded;
+            discarded += checked.speculative_discarded;
         }
         assert!(
             kept >= 6 && discarded >= 2,
