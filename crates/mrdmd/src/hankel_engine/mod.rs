@@ -58,8 +58,8 @@
 //! One `L × L` Gram (the bin's) at a time, `N × (rank)` eigenvectors and
 //! `N × (2·slow)` correction factors: `8 N²` bytes at level 0 (538 MB at
 //! paper scale), never `8 (d+1) N`. While a large `Ã` is decomposed, the
-//! next level's first bin (half as many columns: a quarter of the Gram) is
-//! fitted beside it ([`Speculation`]).
+//! next levels' first bins (half as many columns and fewer: a quarter of
+//! the Gram) are fitted beside it, one at a time ([`Speculation`]).
 
 pub(crate) mod krylov;
 pub(crate) mod last_merge;
@@ -243,7 +243,7 @@ struct FittedBin {
 }
 
 /// Smallest retained rank whose `Ã` eigen-decomposition runs with the next
-/// level's first bin fitted beside it ([`Speculation`]). faer's real Schur
+/// levels' first bins fitted beside it ([`Speculation`]). faer's real Schur
 /// form gains nothing from a second thread (2997 × 2997: 16.4 s on one
 /// thread, 16.6 s on two), so from about this order (≈ 1 s) the other core
 /// is idle long enough to fit a bin.
@@ -292,7 +292,8 @@ impl Speculation<'_> {
 enum Beside<'a> {
     /// Nothing.
     Nothing,
-    /// The next level's first bin, during a large `Ã`'s eigen-decomposition.
+    /// The next levels' first bins, during a large `Ã`'s
+    /// eigen-decomposition.
     Next(&'a Speculation<'a>),
     /// The fit is itself speculative: it stops early (a meaningless result
     /// the caller discards) once the flag is set.
@@ -1295,7 +1296,7 @@ fn solve_by_gram(
                 },
                 || next.run(),
             );
-            trace.mark("eigen-decomposition of Ã (the next level's first bin beside it)");
+            trace.mark("eigen-decomposition of Ã (the next levels' first bins beside it)");
             eig?
         }
         _ => {
@@ -2275,9 +2276,9 @@ impl HankelEngine {
         // a bin forced as before is reused, a newly forced one resumes from
         // its Gram fit of the previous pass (`reuse`; off only in a test
         // that checks the result is the same). In the first pass, a level
-        // with one bin to fit fits the next level's first bin beside a large
-        // `Ã`'s eigen-decomposition ([`Speculation`]), kept when the level
-        // subtracts nothing.
+        // with one bin to fit fits the next levels' first bins beside a large
+        // `Ã`'s eigen-decomposition ([`Speculation`]), each kept when the
+        // levels before it subtract nothing.
         let force_of = |list: &[((usize, usize), Force)], key: (usize, usize)| {
             list.iter()
                 .find(|(k, _)| *k == key)
