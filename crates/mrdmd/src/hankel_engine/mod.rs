@@ -1280,6 +1280,22 @@ fn solve_by_gram(
         atilde_by_shift(&v, &sigma, &apply(0, 1, &unit_column(nx, nx - 1)))
     };
     trace.mark("XᵀȲ V Σ⁻¹, Ã");
+    // 3. amplitudes, their products first (before the eigen-decomposition,
+    //    which frees exact modes' second Gram for what runs beside it).
+    //    Projected: B = X V Σ⁻¹ = U has orthonormal columns (V holds
+    //    eigenvectors of XᵀX), BᵀB = I. Exact: B = Ȳ V Σ⁻¹. Either way
+    //    Bᵀx₀ = Σ⁻¹ Vᵀ (column 0 of XᵀX or of ȲᵀX).
+    let c0 = basis_column(options.dmd.modes);
+    let sb = exact_modes.then(|| {
+        let gyy_vs = apply(1, 1, &vs);
+        vs.transpose() * &gyy_vs
+    });
+    let gx0 = apply(c0, 0, &unit_column(nx, 0));
+    let bx: Vec<f64> = (0..r)
+        .map(|k| (0..nx).map(|i| vs[(i, k)] * gx0[(i, 0)]).sum())
+        .collect();
+    drop(g);
+    trace.mark("products for the amplitudes");
     let (eigenvalues, w, rf) = match beside {
         Beside::Next(next) if r >= next.min_rank && !next.ran() => {
             let (eig, ()) = rayon::join(
@@ -1305,20 +1321,6 @@ fn solve_by_gram(
             eig
         }
     };
-    // 3. amplitudes. Projected: B = X V Σ⁻¹ = U has orthonormal columns (V
-    //    holds eigenvectors of XᵀX), BᵀB = I. Exact: B = Ȳ V Σ⁻¹. Either way
-    //    Bᵀx₀ = Σ⁻¹ Vᵀ (column 0 of XᵀX or of ȲᵀX).
-    let c0 = basis_column(options.dmd.modes);
-    let sb = exact_modes.then(|| {
-        let gyy_vs = apply(1, 1, &vs);
-        vs.transpose() * &gyy_vs
-    });
-    let gx0 = apply(c0, 0, &unit_column(nx, 0));
-    let bx: Vec<f64> = (0..r)
-        .map(|k| (0..nx).map(|i| vs[(i, k)] * gx0[(i, 0)]).sum())
-        .collect();
-    drop(g);
-    trace.mark("products for the amplitudes");
     let amps = amplitudes(sb.as_ref(), &bx, (&w, Some(&rf)), rows)?;
     trace.mark("amplitudes");
     Ok(Some(Solved {
