@@ -72,7 +72,7 @@ use faer::linalg::matmul::triangular::BlockStructure;
 use faer::{c64, Mat, MatRef, Side};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Mutex;
+use std::sync::OnceLock;
 
 use crate::dmd::{eig_ln, eig_pow, eigen_unit_real_form, eigen_unit_real_form_on, RealForm};
 use crate::engine::{validate, BinSummary, Decomposition, Fit, Request, TimeDelayMrdmd};
@@ -265,7 +265,8 @@ struct Speculation<'a> {
     /// The chain of speculative fits (`fit_bin` with
     /// [`Beside::Speculative`]).
     fit: &'a (dyn Fn(&AtomicBool) -> SpeculativeFits + Sync),
-    result: Mutex<Option<SpeculativeFits>>,
+    /// Its fits, once it has run.
+    result: OnceLock<SpeculativeFits>,
     cancel: AtomicBool,
     min_rank: usize,
     /// Whether `cancel` is set on slow modes (off only in a test that
@@ -275,15 +276,7 @@ struct Speculation<'a> {
 
 impl Speculation<'_> {
     fn run(&self) {
-        let out = (self.fit)(&self.cancel);
-        *self.result.lock().unwrap_or_else(|e| e.into_inner()) = Some(out);
-    }
-
-    fn ran(&self) -> bool {
-        self.result
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .is_some()
+        self.result.get_or_init(|| (self.fit)(&self.cancel));
     }
 }
 
@@ -1297,7 +1290,7 @@ fn solve_by_gram(
     drop(g);
     trace.mark("products for the amplitudes");
     let (eigenvalues, w, rf) = match beside {
-        Beside::Next(next) if r >= next.min_rank && !next.ran() => {
+        Beside::Next(next) if r >= next.min_rank && next.result.get().is_none() => {
             let (eig, ()) = rayon::join(
                 || {
                     let eig = eigen_unit_real_form_on(atilde.as_ref(), faer::Par::Seq);
@@ -2287,9 +2280,9 @@ impl HankelEngine {
                 .map_or(Force::No, |f| f.1)
         };
         let stats = std::cell::Cell::new(PassStats::default());
-        let discard = || {
+        let count = |f: &dyn Fn(&mut PassStats)| {
             let mut s = stats.get();
-            s.speculative_discarded += 1;
+            f(&mut s);
             stats.set(s);
         };
         let pass = |forced: &[((usize, usize), Force)],
@@ -2321,12 +2314,12 @@ impl HankelEngine {
                             _ => Vec::new(),
                         };
                         before.resize_with(todo.len(), || None);
-                        // this level's first bin, fitted beside the level
+                        // this level's first bin, fitted beside a level
                         // before's
-                        let mine = carried
+                        let mine: Option<Result<FittedBin>> = carried
                             .first()
                             .is_some_and(|(k, _)| Some(*k) == todo.first().map(|b| (b.0, b.1)))
-                            .then(|| carried.remove(0));
+                            .then(|| carried.remove(0).1);
                         // the next levels' first bins, fitted beside this
                         // level's only one (first pass)
                         let chain: Vec<(usize, usize, usize, usize)> = if forced.is_empty()
@@ -2374,31 +2367,29 @@ impl HankelEngine {
                         };
                         let speculation = (!chain.is_empty()).then(|| Speculation {
                             fit: &speculative_fit,
-                            result: Mutex::new(None),
+                            result: OnceLock::new(),
                             cancel: AtomicBool::new(false),
                             min_rank: settings.speculate_min_rank,
                             cancel_on_slow: settings.cancel_on_slow,
                         });
                         let beside = speculation.as_ref().map_or(Beside::Nothing, Beside::Next);
-                        let had_carried = mine.is_some();
-                        let carried_here = Mutex::new(mine);
+                        if mine.is_some() {
+                            count(&|s| s.speculative_kept += 1);
+                        }
+                        let mut done: Vec<Option<Result<FittedBin>>> = vec![mine];
+                        done.resize_with(todo.len(), || None);
                         // Large bins parallelise inside (faer, FFT columns);
                         // many small bins parallelise across bins.
                         let fitted = todo
                             .par_iter()
                             .zip(before.into_par_iter())
+                            .zip(done.into_par_iter())
                             .with_max_len(1)
-                            .map(|(&b, old)| {
-                                let key = (b.0, b.1);
-                                {
-                                    let mut c =
-                                        carried_here.lock().unwrap_or_else(|e| e.into_inner());
-                                    if c.as_ref().is_some_and(|(k, _)| *k == key) {
-                                        if let Some((_, done)) = c.take() {
-                                            return done;
-                                        }
-                                    }
+                            .map(|((&b, old), done)| {
+                                if let Some(done) = done {
+                                    return done;
                                 }
+                                let key = (b.0, b.1);
                                 let force = force_of(forced, key);
                                 match old {
                                     Some(old) if force == force_of(was_forced, key) => Ok(old),
@@ -2415,25 +2406,13 @@ impl HankelEngine {
                                 }
                             })
                             .collect::<Result<Vec<_>>>();
-                        match carried_here.into_inner().unwrap_or_else(|e| e.into_inner()) {
-                            Some(_) => discard(),
-                            None if had_carried => {
-                                let mut s = stats.get();
-                                s.speculative_kept += 1;
-                                stats.set(s);
-                            }
-                            None => {}
-                        }
                         if let Some(sp) = speculation {
                             let cancelled = sp.cancel.load(Ordering::Relaxed);
-                            let fits = sp.result.into_inner().unwrap_or_else(|e| e.into_inner());
-                            match fits {
-                                Some(fits) if cancelled => {
-                                    let mut s = stats.get();
+                            match sp.result.into_inner() {
+                                Some(fits) if cancelled => count(&|s| {
                                     s.speculations_cancelled += 1;
                                     s.speculative_discarded += fits.len();
-                                    stats.set(s);
-                                }
+                                }),
                                 Some(fits) => carried = fits,
                                 None => {}
                             }
@@ -2488,7 +2467,8 @@ impl HankelEngine {
                 }
                 // the speculative fits assumed the corrections unchanged
                 if !new_corr.is_empty() {
-                    carried.drain(..).for_each(|_| discard());
+                    let dropped = carried.drain(..).count();
+                    count(&|s| s.speculative_discarded += dropped);
                 }
                 if trace_on() {
                     if let Some(((l1, j), _)) = carried.first() {
