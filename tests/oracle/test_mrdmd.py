@@ -345,3 +345,63 @@ def _compare_on_random_low_noise(gs, seed, cases, at_least):
         assert err < 1e-6, what
         compared += 1
     assert compared >= at_least, compared
+
+
+def _unusual_signals():
+    """Inputs outside the random families above: scale extremes, noise
+    alone, steps and edges, extreme delays, odd lengths, growth, a large
+    offset, a quadratic trend, amplitude modulation."""
+    rng = np.random.default_rng(11)
+    n = 700
+    t = np.arange(n)
+    k = np.arange(n)
+    w = 2 * np.pi / 83.7
+    gear = sum(a * np.cos(j * w * k + p) for j, a, p in [(1, 1.0, 0.1), (2, 0.4, 0.7), (3, 0.2, 1.9)])
+    gear = gear + 0.02 * rng.standard_normal(n)
+    yield "gear x1e-12", 1e-12 * gear, 400
+    yield "gear x1e12", 1e12 * gear, 400
+    yield "white noise", rng.standard_normal(n), 350
+    yield "step", (t > 400).astype(float) + 1e-3 * rng.standard_normal(n), 300
+    yield "square", np.sign(np.sin(0.07 * t)), 250
+    yield "sawtooth", (t % 37) / 37.0, 250
+    yield "delay 1", gear, 1
+    yield "delay n-3", gear, n - 3
+    yield "odd length", np.concatenate([gear, [0.3]]), 411
+    yield "growth", np.exp(t / 300.0) * np.cos(0.2 * t) + 1e-3 * rng.standard_normal(n), 300
+    yield "offset 1e4", 1e4 + gear, 400
+    yield "quadratic trend", 1e-5 * t**2 + gear, 400
+    yield "modulated", (1 + 0.5 * np.cos(0.01 * t)) * np.cos(0.3 * t) + 1e-4 * rng.standard_normal(n), 333
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_hankel_engine_on_unusual_signals(gs, exact):
+    """Wherever the dense engine agrees with PyDMD (r_0 < 1e-7, same
+    slow-mode counts), the hankel engine must too (r_0 < 1e-6, same counts),
+    for the optimal hard threshold, two energy ranks and a fixed rank, at
+    max_level 3 and 6. Not here: `svd_rank=-1` (every singular value, down
+    to the rounding level) and noise-free low-rank signals such as a pure
+    tone. There the modes beyond the signal's rank are fitted to rounding
+    errors. The dense engine then disagrees with PyDMD as well, by up to
+    O(1) (README, Accuracy)."""
+    compared = 0
+    for name, y, d in _unusual_signals():
+        X = hankel(y, d)
+        for rank in [0, 0.9, 0.999999, 5]:
+            for max_level in [3, 6]:
+                try:
+                    ref = pydmd_mrdmd(X, rank, max_level, exact=exact)
+                except Exception:  # PyDMD's own failures (none expected here)
+                    continue
+                want = [len(ref.dmd_tree[level, 0].eigs) for level in range(ref.max_level + 1)]
+                r0 = pydmd_residual0(ref, X)
+                kw = dict(svd_rank=float(rank), max_level=max_level, exact=exact)
+                dense = gs._core.time_delay_mrdmd(y, d, engine="dense", **kw)
+                slow = [len(b[0]["slow_eigs"]) for b in dense["levels"]]
+                if rel_l2(dense["residuals"][0], r0) > 1e-7 or slow != want:
+                    continue
+                out = gs._core.time_delay_mrdmd(y, d, engine="hankel", **kw)
+                got = [len(b[0]["slow_eigs"]) for b in out["levels"]]
+                assert got == want, (name, rank, max_level)
+                assert rel_l2(out["residuals"][0], r0) < 1e-6, (name, rank, max_level)
+                compared += 1
+    assert compared >= 90, compared  # 94 of 104 in each mode

@@ -7,7 +7,8 @@
 //!
 //! Run: `cargo bench -p mrdmd --bench eigen_cost -- 2000 4000 8200`
 //! (`SKIP_FULL=1` skips faer's full eigen-decomposition, `TOP_R=536` sets
-//! the number of eigenvectors of the engine's solver).
+//! the number of eigenvectors of the engine's solver; `ONLY_OURS=1` times
+//! only the engine's solver, three times per size).
 
 use std::time::Instant;
 
@@ -42,6 +43,19 @@ fn main() {
     println!("parallelism {par:?}");
     for n in sizes {
         let g = gram(n);
+        if std::env::var("ONLY_OURS").is_ok() {
+            let r: usize = std::env::var("TOP_R")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(n / 16)
+                .min(n);
+            for _ in 0..3 {
+                let t = Instant::now();
+                let _ = mrdmd::hankel_engine::symmetric_top_eigen(g.clone(), r).unwrap();
+                println!("n={n} r={r}: {:.2} s", t.elapsed().as_secs_f64());
+            }
+            continue;
+        }
         let t = Instant::now();
         let vals = g.self_adjoint_eigenvalues(Side::Lower).unwrap();
         let t_vals = t.elapsed().as_secs_f64();
