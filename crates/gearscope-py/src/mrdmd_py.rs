@@ -88,6 +88,7 @@ fn bin_dict<'py>(py: Python<'py>, b: &BinSummary) -> PyResult<Bound<'py, PyDict>
     d.set_item("len", b.len)?;
     d.set_item("rank", b.rank)?;
     d.set_item("fit", b.fit.name())?;
+    d.set_item("sigma_ratio", b.sigma_ratio)?;
     d.set_item("eigs", b.eigenvalues.clone().into_pyarray(py))?;
     d.set_item("slow_eigs", b.slow_eigenvalues().into_pyarray(py))?;
     d.set_item(

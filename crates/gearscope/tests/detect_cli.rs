@@ -180,3 +180,61 @@ fn bad_input_gets_one_clear_sentence() {
     ]);
     assert!(e.contains("file"), "{e}");
 }
+
+/// A noise-free tone (Hankel rank 2), with the columns of [`write_signal`].
+fn write_tone(dir: &Path, n: usize) -> PathBuf {
+    let mut text = String::from("t,angle_deg,acc\n");
+    for k in 0..n {
+        let v = (0.05 * k as f64).cos();
+        text.push_str(&format!("{},{},{v:.17e}\n", k as f64 * 0.5, k as f64 * 0.1));
+    }
+    let p = dir.join("tone.csv");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn rounding_limited_fits_are_noted() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = write_tone(dir.path(), 1000);
+    for (rank, noted) in [("fixed:6", true), ("fixed:2", false)] {
+        let out = dir.path().join(format!("out-{rank}").replace(':', "-"));
+        let (ok, _, err) = run(&[
+            "detect",
+            input.to_str().unwrap(),
+            "--delay",
+            "700",
+            "--max-level",
+            "3",
+            "--svd-rank",
+            rank,
+            "--no-figures",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        let line = err
+            .lines()
+            .find(|l| l.contains("of the largest (rank 6), so rounding errors alone"));
+        assert_eq!(line.is_some(), noted, "{rank}: {err}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let warnings = summary["warnings"].as_array().unwrap();
+        assert_eq!(
+            warnings
+                .iter()
+                .any(|w| w.as_str().unwrap().contains("rounding errors alone")),
+            noted,
+            "{rank}"
+        );
+        let ratio = summary["levels"][0]["bins"][0]["sigma_ratio"]
+            .as_f64()
+            .unwrap();
+        assert_eq!(
+            ratio < mrdmd::ROUNDING_LIMITED_RATIO,
+            noted,
+            "{rank}: {ratio}"
+        );
+    }
+}

@@ -62,6 +62,29 @@ pub struct BinSummary {
     pub slow_modes: Option<Mat<c64>>,
     /// How the bin's DMD was computed.
     pub fit: Fit,
+    /// `σ_r/σ₁`: the smallest retained singular value of the bin's
+    /// snapshots `X` relative to the largest (1 when `r ≤ 1`). Rounding
+    /// errors of size `ε σ₁` in the data or the SVD turn the fitted
+    /// directions by about `ε σ₁/σ_r`, so where this ratio is below
+    /// [`ROUNDING_LIMITED_RATIO`] the bin's modes are fitted partly to
+    /// rounding errors ([`Decomposition::rounding_limited`]).
+    pub sigma_ratio: f64,
+}
+
+/// `σ_r/σ₁` below which a bin's fit is called rounding-limited: `ε σ₁/σ_r`
+/// above `10⁻⁷`. There two correct implementations (this crate's engines,
+/// PyDMD) can give different residuals and slow-mode counts. The README
+/// (Accuracy, unusual inputs) shows cases where they differ by up to O(1):
+/// noise-free tones, and the full rank on exactly low-rank data.
+pub const ROUNDING_LIMITED_RATIO: f64 = f64::EPSILON / 1e-7;
+
+/// `σ_r/σ₁` of retained singular values in descending order (1 when
+/// fewer than two, or when `σ₁` is not positive).
+pub(crate) fn sigma_ratio(retained: &[f64]) -> f64 {
+    match (retained.first(), retained.last()) {
+        (Some(&first), Some(&last)) if retained.len() > 1 && first > 0.0 => last / first,
+        _ => 1.0,
+    }
 }
 
 /// How a bin's DMD was computed (section 3.2 steps 1–3).
@@ -112,6 +135,7 @@ impl BinSummary {
                 Mat::from_fn(phi.nrows(), b.slow.len(), |r, c| phi[(r, b.slow[c])])
             }),
             fit: Fit::Svd,
+            sigma_ratio: sigma_ratio(&b.dmd.singular_values()[..b.dmd.rank()]),
         }
     }
 
@@ -143,6 +167,18 @@ pub struct Decomposition {
 }
 
 impl Decomposition {
+    /// The fitted bin with the smallest [`BinSummary::sigma_ratio`], when
+    /// that ratio is below [`ROUNDING_LIMITED_RATIO`]: its modes are fitted
+    /// partly to rounding errors, and the residuals may not be reproducible
+    /// by another implementation.
+    pub fn rounding_limited(&self) -> Option<&BinSummary> {
+        self.levels
+            .iter()
+            .flatten()
+            .filter(|b| b.sigma_ratio < ROUNDING_LIMITED_RATIO)
+            .min_by(|a, b| a.sigma_ratio.total_cmp(&b.sigma_ratio))
+    }
+
     /// The residual of snapshot `i`, if it was requested.
     pub fn residual(&self, i: usize) -> Option<&[f64]> {
         self.residuals

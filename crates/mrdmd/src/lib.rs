@@ -20,7 +20,9 @@ pub mod mrdmd;
 pub mod rank;
 
 pub use dmd::{Dmd, DmdOptions, ModeKind};
-pub use engine::{BinSummary, Decomposition, DenseEngine, Fit, Request, TimeDelayMrdmd};
+pub use engine::{
+    BinSummary, Decomposition, DenseEngine, Fit, Request, TimeDelayMrdmd, ROUNDING_LIMITED_RATIO,
+};
 pub use error::{Error, Result};
 pub use hankel::hankel;
 pub use hankel_engine::{HankelEngine, HankelMode, HankelOptions};

@@ -109,6 +109,17 @@ fn compare(signal: &[f64], delay: usize, opts: &MrdmdOptions, request: &Request,
             assert_eq!((d.start, d.len), (f.start, f.len), "{w}");
             assert_eq!(d.rank, f.rank, "{w}: rank");
             assert_eq!(d.slow.len(), f.slow.len(), "{w}: slow-mode count");
+            // level 0's Gram gives σ_r with a relative error ≈ ε (σ₁/σ_r)²;
+            // deeper Grams are differences, whose error is relative to the
+            // whole window's energy, not the bin's σ₁
+            assert!(f.sigma_ratio > 0.0 && f.sigma_ratio <= 1.0, "{w}");
+            let tol = 1e-9 + 10.0 * f64::EPSILON / (d.sigma_ratio * d.sigma_ratio);
+            assert!(
+                l > 0 || ((d.sigma_ratio - f.sigma_ratio) / d.sigma_ratio).abs() <= tol,
+                "{w}: σ_r/σ₁ {} vs {}",
+                d.sigma_ratio,
+                f.sigma_ratio
+            );
             let (de, fe) = (sorted(d.slow_eigenvalues()), sorted(f.slow_eigenvalues()));
             for (a, b) in de.iter().zip(&fe) {
                 assert!((a - b).norm() < 1e-6, "{w}: slow eigenvalue {a} vs {b}");
@@ -555,6 +566,43 @@ fn refits_in_a_wider_subspace_match_dense() {
                 .decompose(&y, d, &opts, &Request::default())
                 .unwrap();
             assert_eq!(h.levels[0][0].fit, Fit::Refined, "{what}");
+        }
+    }
+}
+
+#[test]
+fn rounding_limited_fits_are_flagged_by_both_engines() {
+    // a noise-free tone has Hankel rank 2: a fixed rank 6 keeps four
+    // singular values at the rounding level; with noise 1e-2 nothing is
+    // near it
+    let tone: Vec<f64> = (0..600).map(|t| (0.05 * t as f64).cos()).collect();
+    let mut rng = Rng(5);
+    let noisy: Vec<f64> = gear_like(600, 2)
+        .iter()
+        .map(|y| y + 1e-2 * rng.normal())
+        .collect();
+    let request = Request::default();
+    for (name, signal, rank, flagged) in [
+        ("tone, fixed rank 6", &tone, Rank::Fixed(6), true),
+        ("tone, fixed rank 2", &tone, Rank::Fixed(2), false),
+        (
+            "noisy gear, optimal threshold",
+            &noisy,
+            Rank::OptimalHardThreshold,
+            false,
+        ),
+    ] {
+        let opts = options(rank, ModeKind::Projected, 3);
+        let engines: [&dyn TimeDelayMrdmd; 2] = [&DenseEngine, &HankelEngine::default()];
+        for engine in engines {
+            let dec = engine.decompose(signal, 300, &opts, &request).unwrap();
+            let found = dec.rounding_limited();
+            assert_eq!(found.is_some(), flagged, "{name}, {}", engine.name());
+            if let Some(b) = found {
+                assert!(b.sigma_ratio < mrdmd::ROUNDING_LIMITED_RATIO);
+                let min = dec.levels.iter().flatten().map(|b| b.sigma_ratio);
+                assert_eq!(b.sigma_ratio, min.fold(f64::INFINITY, f64::min));
+            }
         }
     }
 }

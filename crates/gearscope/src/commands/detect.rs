@@ -202,6 +202,9 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
     let analysis = mrdmd_index::mrdmd_indicator(&det.amplitude, &ctx, &IndexOptions::default())
         .context("cannot compute the damage index")?;
     let verdict = calibration.verdict(analysis.indicator.damage_index);
+    if let Some(note) = rounding_limited_note(&det.decomposition) {
+        eprintln!("note: {note}");
+    }
     if calibration_is_builtin {
         eprintln!(
             "note: no --calibration given; the threshold is the built-in one ({}); calibrate on healthy recordings of your machine for a trustworthy verdict",
@@ -416,6 +419,7 @@ fn summary_json(
                 "bins": bins.iter().map(|b| json!({
                     "index": b.index, "start": b.start, "len": b.len,
                     "rank": b.rank, "slow_modes": b.slow.len(),
+                    "sigma_ratio": b.sigma_ratio,
                     "slow_eigenvalues": b.slow_eigenvalues().iter().map(|z| [z.re, z.im]).collect::<Vec<_>>(),
                 })).collect::<Vec<_>>(),
             })
@@ -437,6 +441,7 @@ fn summary_json(
             dec.n_snapshots, dec.max_level
         ));
     }
+    warnings.extend(rounding_limited_note(dec));
     json!({
         "gearscope_version": env!("CARGO_PKG_VERSION"),
         "command": "detect",
@@ -549,4 +554,19 @@ pub fn read_calibration(path: &std::path::Path) -> anyhow::Result<Calibration> {
         );
     }
     Ok(c)
+}
+
+/// The note for a decomposition whose deepest-reaching bin keeps singular
+/// values near the rounding level ([`mrdmd::Decomposition::rounding_limited`]).
+fn rounding_limited_note(dec: &mrdmd::Decomposition) -> Option<String> {
+    dec.rounding_limited().map(|b| {
+        format!(
+            "level {} bin {} keeps singular values down to {:.1e} of the largest (rank {}), so rounding errors alone move its modes by about {:.0e} and another implementation can give a different residual; choose a fixed rank no larger than the signal's rank, or add noise",
+            b.level,
+            b.index,
+            b.sigma_ratio,
+            b.rank,
+            f64::EPSILON / b.sigma_ratio,
+        )
+    })
 }
