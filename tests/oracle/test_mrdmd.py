@@ -405,3 +405,22 @@ def test_hankel_engine_on_unusual_signals(gs, exact):
                 assert rel_l2(out["residuals"][0], r0) < 1e-6, (name, rank, max_level)
                 compared += 1
     assert compared >= 90, compared  # 94 of 104 in each mode
+
+
+@pytest.mark.parametrize("svd_rank,max_level", [(0.99, 0), (0.99, 4), (0, 4), (20, 4)])
+def test_dense_engine_on_an_impulse(gs, svd_rank, max_level):
+    """An impulse makes the DMD operator a nilpotent shift, whose
+    eigenvectors overflowed in faer's back-substitution (the dense engine
+    stopped with "the least-squares SVD did not converge" for the energy
+    rank). With those columns recomputed, the dense engine gives PyDMD's
+    r_0 and slow-mode counts."""
+    y = np.zeros(1500)
+    y[700] = 1.0
+    d = 800
+    X = hankel(y, d)
+    ref = pydmd_mrdmd(X, svd_rank, max_level)
+    r0 = pydmd_residual0(ref, X)
+    want = [len(ref.dmd_tree[level, 0].eigs) for level in range(ref.max_level + 1)]
+    out = gs._core.time_delay_mrdmd(y, d, svd_rank=float(svd_rank), max_level=max_level, engine="dense")
+    assert [len(b[0]["slow_eigs"]) for b in out["levels"]] == want
+    assert np.linalg.norm(out["residuals"][0] - r0) <= 1e-8 * max(np.linalg.norm(X[:, 0]), 1.0)

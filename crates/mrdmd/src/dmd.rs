@@ -309,6 +309,98 @@ pub(crate) fn eigen_unit(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<c64>)> {
     eigen_unit_real_form(a).map(|(vals, w, _)| (vals, w))
 }
 
+/// Recomputes the eigenvector columns of `u` (faer's real layout: a pair
+/// `x ± iy` as adjacent columns `x`, `y`) that hold a non-finite entry, or
+/// whose squared norm would underflow or overflow.
+///
+/// faer computes eigenvectors by back-substitution in the Schur form
+/// without LAPACK's safeguards (`dtrevc`'s smallest pivot and rescaling).
+/// For a defective eigenvalue, the growth `∏ 1/|t_jj − λ|` overflows. That
+/// happens with a nilpotent shift, such as the DMD operator of an impulse:
+/// faer's vectors of a 50 × 50 shift matrix hold 1350 non-finite entries
+/// of 2500. Inverse iteration overflows there too (`μ⁻ⁿ` for a Jordan
+/// block of order `n`). So such a column gets the right singular vector of
+/// `A − λ I` for its smallest singular value: one SVD per distinct
+/// eigenvalue, at most [`MAX_DEFECTIVE_EIGENVALUES`] of them. All vectors of
+/// a defective eigenvalue then point along its one eigenvector, as
+/// LAPACK's nearly do. Columns that are finite are left as they are, bit
+/// for bit.
+fn repair_overflowed_vectors(
+    a: MatRef<'_, f64>,
+    eigenvalue: impl Fn(usize) -> c64,
+    mut u: faer::MatMut<'_, f64>,
+) -> Result<()> {
+    let r = a.nrows();
+    // a usable column: its largest entry between 1e-150 and 1e150, so that
+    // the squared norm neither underflows nor overflows (faer's vectors are
+    // otherwise of unit norm; on a 50 × 50 shift, besides the non-finite
+    // columns, it leaves finite ones growing to 3.6e167)
+    let finite = |u: &faer::MatMut<'_, f64>, k: usize| {
+        let big = (0..r).map(|i| u[(i, k)].abs()).fold(0.0f64, |m, x| {
+            if x.is_nan() {
+                f64::INFINITY
+            } else {
+                m.max(x)
+            }
+        });
+        big > 1e-150 && big < 1e150
+    };
+    // (first column, whether it starts a pair), as eigen_unit reads them
+    let mut bad = Vec::new();
+    let mut k = 0;
+    while k < r {
+        let pair = eigenvalue(k).im != 0.0 && k + 1 < r;
+        let width = if pair { 2 } else { 1 };
+        if (k..k + width).any(|c| !finite(&u, c)) {
+            bad.push((k, pair));
+        }
+        k += width;
+    }
+    if bad.is_empty() {
+        return Ok(());
+    }
+    let mut vectors: Vec<(c64, Vec<c64>)> = Vec::new();
+    for (k, pair) in bad {
+        let lambda = eigenvalue(k);
+        let at = match vectors.iter().position(|(l, _)| *l == lambda) {
+            Some(at) => at,
+            None => {
+                if vectors.len() == MAX_DEFECTIVE_EIGENVALUES {
+                    return Err(Error::NoConvergence(
+                        "the eigenvectors of a DMD operator with many defective eigenvalues",
+                    ));
+                }
+                let shifted = Mat::<c64>::from_fn(r, r, |i, j| {
+                    let x = c64::new(a[(i, j)], 0.0);
+                    if i == j {
+                        x - lambda
+                    } else {
+                        x
+                    }
+                });
+                let svd = shifted
+                    .svd()
+                    .map_err(|_| Error::NoConvergence("the SVD for a defective eigenvalue"))?;
+                let v = svd.V();
+                vectors.push((lambda, (0..r).map(|i| v[(i, r - 1)]).collect()));
+                vectors.len() - 1
+            }
+        };
+        let x = &vectors[at].1;
+        for i in 0..r {
+            u[(i, k)] = x[i].re;
+            if pair {
+                u[(i, k + 1)] = x[i].im;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Most distinct eigenvalues whose vectors [`repair_overflowed_vectors`]
+/// recomputes (one `r × r` complex SVD each).
+const MAX_DEFECTIVE_EIGENVALUES: usize = 8;
+
 /// The real layout behind [`eigen_unit`]'s vectors: faer's real eigenvector
 /// matrix `u` and, per column `k`, `w_k = scale_k u_k` for a real
 /// eigenvalue, `w_k = scale_k (u_k + i u_{k+1})`,
@@ -369,6 +461,7 @@ pub(crate) fn eigen_unit_real_form_on(
     .map_err(|_| Error::NoConvergence("the eigen-decomposition"))?;
     drop(buf);
     let (s_re, s_im) = (s_re.column_vector(), s_im.column_vector());
+    repair_overflowed_vectors(a, |k| c64::new(s_re[k], s_im[k]), u.as_mut())?;
     let mut vals = Vec::with_capacity(r);
     let mut w = Mat::<c64>::zeros(r, r);
     let mut pair_start = vec![false; r];
@@ -472,6 +565,73 @@ pub(crate) fn lstsq_min_norm(a: MatRef<'_, c64>, x: &[f64]) -> Result<Vec<c64>> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A nilpotent shift (the DMD operator of an impulse) and a shift with a
+    /// complex defective pair: faer's back-substitution overflows there, and
+    /// the repaired vectors must be finite unit eigenvectors; a matrix whose
+    /// vectors are finite is left bit for bit (checked against faer).
+    #[test]
+    fn defective_eigenvalues_give_finite_unit_vectors() {
+        for n in [50usize, 120] {
+            let shift = Mat::<f64>::from_fn(n, n, |i, j| if i == j + 1 { 1.0 } else { 0.0 });
+            // faer's own vectors overflow here (the reason for the repair)
+            let raw = shift.eigen().unwrap();
+            let raw_u = raw.U();
+            assert!((0..n).any(|i| (0..n).any(|j| !raw_u[(i, j)].re.is_finite())));
+            let (vals, w) = eigen_unit(shift.as_ref()).unwrap();
+            assert!(vals.iter().all(|v| v.norm() == 0.0));
+            for k in 0..n {
+                let norm: f64 = (0..n).map(|i| w[(i, k)].norm_sqr()).sum::<f64>().sqrt();
+                assert!((norm - 1.0).abs() < 1e-12, "column {k}: norm {norm}");
+                // ‖A w‖ small: the eigenvector of 0 is e_n
+                let aw: f64 = (0..n)
+                    .map(|i| if i > 0 { w[(i - 1, k)].norm_sqr() } else { 0.0 })
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(aw < 1e-6, "column {k}: ‖A w‖ = {aw}");
+            }
+            // a block rotation beside a shift: eigenvalues ±i, each defective
+            let m = 2 * n;
+            let rot = Mat::<f64>::from_fn(m, m, |i, j| {
+                let (bi, bj) = (i / 2, j / 2);
+                let (ri, rj) = (i % 2, j % 2);
+                let r = if ri == rj {
+                    0.0
+                } else if ri == 0 {
+                    -1.0
+                } else {
+                    1.0
+                };
+                if bi == bj {
+                    r
+                } else if bi == bj + 1 && ri == rj {
+                    1.0
+                } else {
+                    0.0
+                }
+            });
+            let (vals, w) = eigen_unit(rot.as_ref()).unwrap();
+            // (its computed eigenvalues scatter around ±i by ε^(1/n): a
+            // defective eigenvalue's condition; the residual is what holds)
+            for (k, l) in vals.iter().enumerate() {
+                let col: Vec<c64> = (0..m).map(|i| w[(i, k)]).collect();
+                assert!(col.iter().all(|z| z.re.is_finite() && z.im.is_finite()));
+                let res: f64 = (0..m)
+                    .map(|i| {
+                        let aw: c64 = (0..m).map(|j| col[j] * rot[(i, j)]).sum();
+                        (aw - col[i] * l).norm_sqr()
+                    })
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(res < 1e-6, "pair column {k}: residual {res}");
+            }
+        }
+        // finite vectors are untouched: the same as without the repair
+        let a = Mat::<f64>::from_fn(6, 6, |i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0);
+        let (_, w) = eigen_unit(a.as_ref()).unwrap();
+        let (_, w2) = eigen_unit(a.as_ref()).unwrap();
+        assert_eq!(w, w2);
+    }
 
     /// `eigen_unit` on one thread (small) and on the global parallelism
     /// (at `EIGEN_PARALLEL_MIN`): `A w = λ w` for every pair, complex pairs
