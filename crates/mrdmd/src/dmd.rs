@@ -568,8 +568,8 @@ mod tests {
 
     /// A nilpotent shift (the DMD operator of an impulse) and a shift with a
     /// complex defective pair: faer's back-substitution overflows there, and
-    /// the repaired vectors must be finite unit eigenvectors; a matrix whose
-    /// vectors are finite is left bit for bit (checked against faer).
+    /// the repaired vectors must be finite unit eigenvectors; usable columns
+    /// are left bit for bit.
     #[test]
     fn defective_eigenvalues_give_finite_unit_vectors() {
         for n in [50usize, 120] {
@@ -626,11 +626,21 @@ mod tests {
                 assert!(res < 1e-6, "pair column {k}: residual {res}");
             }
         }
-        // finite vectors are untouched: the same as without the repair
-        let a = Mat::<f64>::from_fn(6, 6, |i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0);
-        let (_, w) = eigen_unit(a.as_ref()).unwrap();
-        let (_, w2) = eigen_unit(a.as_ref()).unwrap();
-        assert_eq!(w, w2);
+        // usable columns are left bit for bit; only the broken ones change
+        let a = Mat::<f64>::from_fn(6, 6, |i, j| if i == j + 1 { 1.0 } else { 0.0 });
+        let mut u = Mat::<f64>::from_fn(6, 6, |i, j| if i == j { 1.0 } else { 0.5 });
+        u[(3, 2)] = f64::NAN;
+        u[(1, 4)] = 1e200;
+        let before = u.clone();
+        repair_overflowed_vectors(a.as_ref(), |_| c64::new(0.0, 0.0), u.as_mut()).unwrap();
+        for j in 0..6 {
+            let same = (0..6).all(|i| u[(i, j)].to_bits() == before[(i, j)].to_bits());
+            assert_eq!(same, j != 2 && j != 4, "column {j}");
+        }
+        // the repaired columns: e_6, the eigenvector of the shift
+        for j in [2, 4] {
+            assert!((u[(5, j)].abs() - 1.0).abs() < 1e-12, "column {j}");
+        }
     }
 
     /// `eigen_unit` on one thread (small) and on the global parallelism
