@@ -176,6 +176,11 @@ pub fn mrdmd_indicator(
     if let Some(i) = e.iter().position(|v| !v.is_finite()) {
         return Err(IndexError::NotFinite(i));
     }
+    if e.iter().all(|&v| v == 0.0) {
+        return Err(IndexError::Invalid(
+            "the residual's envelope is zero everywhere (the slow modes reconstruct the whole signal, as for a constant or all-zero input), so there is nothing to index".into(),
+        ));
+    }
     if !(opts.min_strength > 0.0 && opts.max_width_mesh > 0.0 && opts.tolerance_deg > 0.0) {
         return Err(IndexError::Invalid(
             "the event strength, width and angular tolerance must be positive".into(),
@@ -525,6 +530,15 @@ mod tests {
             mrdmd_indicator(&e, &ctx(30.0), &IndexOptions::default()),
             Err(IndexError::NotFinite(7))
         ));
+        // an all-zero envelope: one sentence about the residual, not the
+        // statistics routines' message about intrinsic mode functions
+        let err =
+            mrdmd_indicator(&[0.0; 4000], &ctx(1000.0), &IndexOptions::default()).unwrap_err();
+        assert!(
+            err.to_string()
+                .starts_with("the residual's envelope is zero everywhere"),
+            "{err}"
+        );
     }
 
     #[test]
