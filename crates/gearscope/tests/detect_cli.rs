@@ -4,23 +4,34 @@ use std::path::{Path, PathBuf};
 mod common;
 use common::run;
 
-/// A slow tone plus short impulses every 300 samples, with an angle column.
-fn write_signal(dir: &Path, n: usize, bad: Option<(usize, &str)>) -> PathBuf {
+/// `file` in `dir` with columns `t, angle_deg, acc` (`acc` from `cell`).
+fn write_csv(dir: &Path, file: &str, n: usize, cell: impl Fn(usize) -> String) -> PathBuf {
     let mut text = String::from("t,angle_deg,acc\n");
     for k in 0..n {
+        text.push_str(&format!(
+            "{},{},{}\n",
+            k as f64 * 0.5,
+            k as f64 * 0.1,
+            cell(k)
+        ));
+    }
+    let p = dir.join(file);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// A slow tone plus short impulses every 300 samples, with an angle column.
+fn write_signal(dir: &Path, n: usize, bad: Option<(usize, &str)>) -> PathBuf {
+    write_csv(dir, "signal.csv", n, |k| {
         let mut v = (2.0 * std::f64::consts::PI * k as f64 / 250.0).sin();
         if k % 300 < 4 && k > 10 {
             v += 0.4;
         }
-        let cell = match bad {
+        match bad {
             Some((i, s)) if i == k => s.to_string(),
             _ => format!("{v:.17e}"),
-        };
-        text.push_str(&format!("{},{},{}\n", k as f64 * 0.5, k as f64 * 0.1, cell));
-    }
-    let p = dir.join("signal.csv");
-    std::fs::write(&p, text).unwrap();
-    p
+        }
+    })
 }
 
 #[test]
@@ -183,14 +194,9 @@ fn bad_input_gets_one_clear_sentence() {
 
 /// A noise-free tone (Hankel rank 2), with the columns of [`write_signal`].
 fn write_tone(dir: &Path, n: usize) -> PathBuf {
-    let mut text = String::from("t,angle_deg,acc\n");
-    for k in 0..n {
-        let v = (0.05 * k as f64).cos();
-        text.push_str(&format!("{},{},{v:.17e}\n", k as f64 * 0.5, k as f64 * 0.1));
-    }
-    let p = dir.join("tone.csv");
-    std::fs::write(&p, text).unwrap();
-    p
+    write_csv(dir, "tone.csv", n, |k| {
+        format!("{:.17e}", (0.05 * k as f64).cos())
+    })
 }
 
 #[test]

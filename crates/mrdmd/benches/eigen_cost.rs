@@ -43,12 +43,12 @@ fn main() {
     println!("parallelism {par:?}");
     for n in sizes {
         let g = gram(n);
+        let r: usize = std::env::var("TOP_R")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(n / 16)
+            .min(n);
         if std::env::var("ONLY_OURS").is_ok() {
-            let r: usize = std::env::var("TOP_R")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(n / 16)
-                .min(n);
             for _ in 0..3 {
                 let t = Instant::now();
                 let _ = mrdmd::hankel_engine::symmetric_top_eigen(g.clone(), r).unwrap();
@@ -84,11 +84,6 @@ fn main() {
             None
         };
         let t_full = t.elapsed().as_secs_f64();
-        let r: usize = std::env::var("TOP_R")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(n / 16)
-            .min(n);
         let a = g.clone();
         let t = Instant::now();
         let (ours, _) = mrdmd::hankel_engine::symmetric_top_eigen(a, r).unwrap();

@@ -323,8 +323,8 @@ pub(crate) fn eigen_unit(a: MatRef<'_, f64>) -> Result<(Vec<c64>, Mat<c64>)> {
 /// `A − λ I` for its smallest singular value: one SVD per distinct
 /// eigenvalue, at most [`MAX_DEFECTIVE_EIGENVALUES`] of them. All vectors of
 /// a defective eigenvalue then point along its one eigenvector, as
-/// LAPACK's nearly do. Columns that are finite are left as they are, bit
-/// for bit.
+/// LAPACK's nearly do. Usable columns are left as they are, bit for
+/// bit.
 fn repair_overflowed_vectors(
     a: MatRef<'_, f64>,
     eigenvalue: impl Fn(usize) -> c64,
@@ -335,15 +335,11 @@ fn repair_overflowed_vectors(
     // the squared norm neither underflows nor overflows (faer's vectors are
     // otherwise of unit norm; on a 50 × 50 shift, besides the non-finite
     // columns, it leaves finite ones growing to 3.6e167)
-    let finite = |u: &faer::MatMut<'_, f64>, k: usize| {
-        let big = (0..r).map(|i| u[(i, k)].abs()).fold(0.0f64, |m, x| {
-            if x.is_nan() {
-                f64::INFINITY
-            } else {
-                m.max(x)
-            }
-        });
-        big > 1e-150 && big < 1e150
+    let usable = |u: &faer::MatMut<'_, f64>, k: usize| {
+        (0..r).all(|i| u[(i, k)].is_finite()) && {
+            let big = (0..r).map(|i| u[(i, k)].abs()).fold(0.0f64, f64::max);
+            big > 1e-150 && big < 1e150
+        }
     };
     // (first column, whether it starts a pair), as eigen_unit reads them
     let mut bad = Vec::new();
@@ -351,7 +347,7 @@ fn repair_overflowed_vectors(
     while k < r {
         let pair = eigenvalue(k).im != 0.0 && k + 1 < r;
         let width = if pair { 2 } else { 1 };
-        if (k..k + width).any(|c| !finite(&u, c)) {
+        if (k..k + width).any(|c| !usable(&u, c)) {
             bad.push((k, pair));
         }
         k += width;
