@@ -92,7 +92,7 @@ def test_damage_index_and_events_match_scipy(gs, seed):
     assert min(abs(r["location_deg"] - 69.0), 360 - abs(r["location_deg"] - 69.0)) < 0.5
 
 
-def test_detect_cli_reports_a_verdict(run_cli, tmp_path):
+def test_detect_cli_reports_the_index_and_an_honest_verdict(run_cli, tmp_path):
     # a short cracked signal: the CLI adds the detection keys to summary.json
     import json
 
@@ -101,10 +101,14 @@ def test_detect_cli_reports_a_verdict(run_cli, tmp_path):
     out = tmp_path / "d"
     run_cli("detect", sim, "--delay", "4800", "--max-level", "6", "--out", out)
     s = json.loads((out / "summary.json").read_text())
-    for key in ("damage_index", "threshold", "verdict", "events"):
+    for key in ("damage_index", "threshold", "verdict", "verdict_reason", "events", "configuration"):
         assert key in s
-    assert s["verdict"] in ("healthy", "damaged")
-    assert s["detection"]["calibration"]["builtin"] is True
+    # no built-in calibration is made for 6000 samples at d = 4800: the
+    # verdict says so instead of borrowing another configuration's threshold
+    assert s["verdict"] == "uncalibrated"
+    assert s["threshold"] is None
+    assert "samples is 10051 in the calibration but 6000 here" in s["verdict_reason"]
+    assert s["configuration"]["delay"] == 4800 and s["configuration"]["samples"] == 6000
     # the index in summary.json is the kurtosis of the squared envelope written
     amp = np.load(out / "amplitude.npy")
     assert s["damage_index"] == pytest.approx(stats.kurtosis(amp**2, fisher=False), rel=1e-12)

@@ -81,6 +81,47 @@ pub struct EvalConfig {
     pub index: IndexOptions,
 }
 
+impl EvalConfig {
+    /// The detector configuration of every mrDMD run of this evaluation
+    /// (the simulator's 40201 samples taken every `decimate`-th, the
+    /// simulator gear's revolution, the evaluation's engine).
+    pub fn mrdmd_configuration(&self) -> crate::detection::configuration::Configuration {
+        let step = self.decimate.max(1);
+        let samples = gearsim::model::PAPER_SAMPLES.div_ceil(step);
+        let delay = self
+            .detect
+            .delay
+            .unwrap_or_else(|| pipeline::default_delay(samples));
+        let max_level = mrdmd::mrdmd::effective_max_level(samples - delay, self.detect.max_level)
+            .map(|(l, _)| l)
+            .unwrap_or(self.detect.max_level);
+        crate::detection::configuration::Configuration {
+            sample_interval: Some(gearsim::model::OUTPUT_STEP * step as f64),
+            samples,
+            delay,
+            max_level,
+            max_cycles: self.detect.max_cycles,
+            rank_rule: crate::detection::configuration::rank_spelling(self.detect.rank),
+            modes: format!("{:?}", self.detect.modes).to_lowercase(),
+            snapshot: self.detect.snapshot,
+            samples_per_rev: Some(crate::protocol::gearsim_samples_per_rev(step)),
+            teeth: gearsim::model::TEETH as usize,
+            engine: self.engine.clone(),
+            detector: crate::detection::configuration::DETECTOR_VERSION.to_string(),
+        }
+    }
+
+    /// `cal` recorded as valid for this evaluation's configuration (the
+    /// mrDMD calibrations; the baselines' have no detector configuration).
+    fn bind(&self, cal: Calibration) -> Calibration {
+        if cal.method == Method::Mrdmd {
+            cal.for_configuration(self.mrdmd_configuration())
+        } else {
+            cal
+        }
+    }
+}
+
 impl Default for EvalConfig {
     fn default() -> Self {
         EvalConfig {
@@ -332,7 +373,7 @@ pub fn summarise(
             let cal = select(e, w, Role::Calibration, None);
             let mut cals = Vec::new();
             for &m in &cfg.methods {
-                cals.push(Calibration::from_healthy(
+                cals.push(cfg.bind(Calibration::from_healthy(
                     m,
                     &values(&cal, m),
                     alpha,
@@ -341,7 +382,7 @@ pub fn summarise(
                         cal.len(),
                         cfg.decimate
                     ),
-                )?);
+                )?));
             }
             thresholds.insert(condition_key(e, w), cals);
         }
@@ -461,7 +502,7 @@ pub fn summarise(
                 cfg.decimate
             ),
         ) {
-            pooled_calibration.push(c);
+            pooled_calibration.push(cfg.bind(c));
         }
     }
     Ok(Evaluation {

@@ -556,12 +556,17 @@ pub fn read_table(path: impl AsRef<Path>) -> Result<Table, IoError> {
             });
         }
     };
+    let (bytes, ext_path) = if bytes.starts_with(&[0x1f, 0x8b]) {
+        (gunzip(path, &bytes)?, path.with_extension(""))
+    } else {
+        (bytes, path.to_path_buf())
+    };
     let table = if bytes.starts_with(b"\x93NUMPY") {
         read_npy(path, &bytes)?
     } else if bytes.len() >= 12 && &bytes[0..4] == b"RIFF" && &bytes[8..12] == b"WAVE" {
         read_wav(path, &bytes)?
     } else {
-        let ext = path
+        let ext = ext_path
             .extension()
             .and_then(|e| e.to_str())
             .map(|e| e.to_ascii_lowercase());
@@ -596,6 +601,33 @@ pub fn read_table(path: impl AsRef<Path>) -> Result<Table, IoError> {
         });
     }
     Ok(table)
+}
+
+/// Largest decompressed size of a gzip input (a corrupt or hostile file
+/// must not exhaust memory).
+pub const MAX_DECOMPRESSED_BYTES: u64 = 8 << 30;
+
+/// Decompresses a gzip file (all members, as `gzip -d` does).
+fn gunzip(path: &Path, bytes: &[u8]) -> Result<Vec<u8>, IoError> {
+    use std::io::Read;
+    let mut out = Vec::new();
+    let mut reader = flate2::read::MultiGzDecoder::new(bytes).take(MAX_DECOMPRESSED_BYTES + 1);
+    reader
+        .read_to_end(&mut out)
+        .map_err(|e| IoError::UnknownFormat {
+            path: path.to_path_buf(),
+            reason: format!("it starts like a gzip file but cannot be decompressed ({e})"),
+        })?;
+    if out.len() as u64 > MAX_DECOMPRESSED_BYTES {
+        return Err(IoError::UnknownFormat {
+            path: path.to_path_buf(),
+            reason: format!(
+                "it decompresses to more than {} GiB",
+                MAX_DECOMPRESSED_BYTES >> 30
+            ),
+        });
+    }
+    Ok(out)
 }
 
 fn decode_text<'a>(path: &Path, bytes: &'a [u8]) -> Result<&'a str, IoError> {

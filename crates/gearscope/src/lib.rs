@@ -13,4 +13,6 @@ pub mod io;
 pub mod pipeline;
 pub mod plot;
 pub mod progress;
+pub mod protocol;
+pub mod recording;
 pub mod report;

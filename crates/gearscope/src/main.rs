@@ -17,6 +17,8 @@ enum Command {
     Simulate(commands::simulate::SimulateArgs),
     /// Run the mrDMD residual damage-detection pipeline on a vibration signal.
     Detect(commands::detect::DetectArgs),
+    /// Calibrate the damage-index threshold on healthy recordings of a machine.
+    Calibrate(commands::calibrate::CalibrateArgs),
     /// Run a classical baseline method (FFT, TSA or EMD) on a vibration signal.
     Baseline(commands::baseline::BaselineArgs),
     /// Time the mrDMD engines (and PyDMD) at three sizes and print a table.
@@ -31,6 +33,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Simulate(args) => commands::simulate::run(args),
         Command::Detect(args) => commands::detect::run(args),
+        Command::Calibrate(args) => commands::calibrate::run(args),
         Command::Baseline(args) => commands::baseline::run(args),
         Command::Bench(args) => commands::bench::run(args),
         Command::Demo(args) => commands::demo::run(args),

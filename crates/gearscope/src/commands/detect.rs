@@ -1,90 +1,60 @@
 //! `gearscope detect` (DESIGN.md section 3): the mrDMD residual pipeline
-//! (paper Algorithm 2) on a vibration signal from a file.
+//! (paper Algorithm 2) on a vibration signal from a file, with the automated
+//! damage index and a calibrated verdict.
 //!
 //! Writes `DIR/residual.npy` (`r_i`, float64, length `d + 1`),
-//! `DIR/amplitude.npy` (`|H(r_i)|`), `DIR/summary.json` (input, parameters,
-//! snapshot count, rank and slow-mode count per level, run time, and the
-//! automated detection: `damage_index`, `threshold`, `verdict`, `events`,
-//! with the calibration's provenance under `detection`) and the figures
-//! `DIR/residual.{png,svg}` and `DIR/amplitude.{png,svg}` (events marked).
+//! `DIR/amplitude.npy` (`|H(r_i)|`), `DIR/summary.json` (input, parameters
+//! and where each came from, snapshot count, rank and slow-mode count per
+//! level, run time, the detector configuration, and the automated
+//! detection: `damage_index`, `threshold`, `verdict`, `verdict_reason`,
+//! `events`) and the figures `DIR/residual.{png,svg}` and
+//! `DIR/amplitude.{png,svg}` (events marked). A recording longer than the
+//! protocol's window is analysed as consecutive windows
+//! ([`crate::recording`]); then each window's files go to
+//! `DIR/window-NNN/` and `summary.json` lists the windows and gives the
+//! recording's verdict.
 //!
-//! The threshold comes from `--calibration FILE` (a calibration JSON as
-//! `gearscope evaluate` writes it, `calibration-mrdmd.json`) or, without it,
-//! from the built-in calibration on the simulator's healthy scenarios
-//! (`assets/calibration-mrdmd-simulator.json`), which a warning names: the
-//! damage index is scale-free, but a threshold is only trustworthy for the
-//! machine and operating condition it was calibrated on.
+//! The verdict is `healthy` or `damaged` only under a calibration made for
+//! the run's configuration ([`crate::detection::configuration`]): the one
+//! given with `--calibration FILE` (whose settings the run then adopts), or
+//! a built-in one that matches. Otherwise it is `uncalibrated`, with one
+//! sentence naming the field that differs; the index and events are still
+//! written. When the index cannot be computed the verdict is `unavailable`
+//! and the residual, envelope and figures are still written.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::Args;
 use serde_json::json;
 
+use crate::detection::builtin::builtin_calibrations;
 use crate::detection::calibrate::Calibration;
-use crate::detection::mrdmd_index::{self, IndexOptions, MrdmdAnalysis};
-use crate::detection::{GearContext, Method};
+use crate::detection::mrdmd_index::MrdmdAnalysis;
+use crate::detection::Method;
 use crate::engines;
-use crate::io::{self, ColumnSel};
-use crate::pipeline::{self, DetectOptions, Detection};
+use crate::io;
+use crate::pipeline::Detection;
 use crate::plot::{Figure, Panel, Rgb, XUnit};
 use crate::progress::Progress;
-use mrdmd::{ModeKind, Rank};
+use crate::protocol::{Protocol, ProtocolArgs};
+use crate::recording::{self, Assessment, CalibrationChoice, WindowResult};
 
 /// Arguments of `gearscope detect`.
 #[derive(Debug, Args)]
 pub struct DetectArgs {
-    /// Input signal: CSV, NPY, WAV or whitespace-separated text.
+    /// Input signal: CSV, NPY, WAV or whitespace-separated text (optionally
+    /// gzip-compressed, e.g. `.csv.gz`).
     pub input: PathBuf,
-    /// Column to analyse: a header name or a 0-based index (default: `acc`,
-    /// or the only column).
-    #[arg(long)]
-    pub column: Option<String>,
-    /// Sampling interval (for seconds on the axes and the instantaneous frequency).
-    #[arg(long, conflicts_with = "fs")]
-    pub dt: Option<f64>,
-    /// Sampling rate in Hz (alternative to --dt).
-    #[arg(long)]
-    pub fs: Option<f64>,
-    /// Delay d of the time-delay embedding (default: the paper's fraction of
-    /// the signal, round(0.796 n); 32000 for 40201 samples).
-    #[arg(long)]
-    pub delay: Option<usize>,
-    /// Deepest mrDMD level (PyDMD's max_level; the paper's L = 11).
-    #[arg(long, default_value_t = 11)]
-    pub max_level: usize,
-    /// Slow-mode threshold in cycles per bin (PyDMD's max_cycles).
-    #[arg(long, default_value_t = 1.0)]
-    pub max_cycles: f64,
-    /// SVD rank rule: 0 (optimal hard threshold), a fraction in (0,1)
-    /// (energy), an integer >= 1 (fixed), -1 (none); or oht, energy:F, fixed:R, full.
-    #[arg(long, default_value = "0", allow_hyphen_values = true)]
-    pub svd_rank: String,
-    /// Use exact DMD modes instead of projected ones.
-    #[arg(long)]
-    pub exact: bool,
-    /// Which residual r_i to analyse (the paper's r_0).
-    #[arg(long, default_value_t = 0)]
-    pub snapshot: usize,
-    /// Degrees of the damaged gear per sample, for angle axes when the input
-    /// has no angle_deg column.
-    #[arg(long)]
-    pub deg_per_sample: Option<f64>,
-    /// Samples per revolution of the monitored gear, for the periodicity test
-    /// when the input has no angle_deg column (default: --deg-per-sample, or
-    /// estimated from the envelope).
-    #[arg(long)]
-    pub samples_per_rev: Option<f64>,
-    /// Teeth of the monitored gear (sets the mesh period for the event widths).
-    #[arg(long, default_value_t = 16)]
-    pub teeth: usize,
-    /// Calibration file (JSON, as `gearscope evaluate` writes
-    /// calibration-mrdmd.json); default: the built-in simulator calibration.
+    /// Detector options.
+    #[command(flatten)]
+    pub protocol: ProtocolArgs,
+    /// Calibration file (JSON, as `gearscope calibrate` or `gearscope
+    /// evaluate` write it); its settings become this run's defaults.
+    /// Default: a built-in calibration made for the run's configuration,
+    /// if there is one.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
-    /// mrDMD engine.
-    #[arg(long, default_value = engines::DEFAULT)]
-    pub engine: String,
     /// Skip the figures.
     #[arg(long)]
     pub no_figures: bool,
@@ -97,131 +67,204 @@ pub struct DetectArgs {
 pub fn run(args: DetectArgs) -> anyhow::Result<()> {
     let mut progress = Progress::new();
     progress.stage("reading input");
-    let column = args
-        .column
+    args.protocol.validate()?;
+    let explicit = args
+        .calibration
         .as_deref()
-        .map(|c| c.parse::<ColumnSel>().unwrap_or_else(|e| match e {}));
-    let signal = io::read_signal(&args.input, column.as_ref())?;
-    let rank = Rank::parse(&args.svd_rank)?;
-    if let Some(fs) = args.fs {
-        if !(fs > 0.0 && fs.is_finite()) {
-            bail!("the sampling rate --fs must be a positive number, got {fs}");
-        }
-    }
-    if let Some(dt) = args.dt {
-        if !(dt > 0.0 && dt.is_finite()) {
-            bail!("the sampling interval --dt must be a positive number, got {dt}");
-        }
-    }
-    if let Some(r) = args.deg_per_sample {
-        if !(r > 0.0 && r.is_finite()) {
-            bail!("--deg-per-sample must be a positive number, got {r}");
-        }
-    }
-    if let Some(s) = args.samples_per_rev {
-        if !(s > 1.0 && s.is_finite()) {
-            bail!("--samples-per-rev must be a number above 1, got {s}");
-        }
-    }
-    if args.teeth == 0 {
-        bail!("--teeth must be at least 1");
-    }
-    let (calibration, calibration_is_builtin) = match &args.calibration {
-        Some(path) => (read_calibration(path)?, false),
-        None => (builtin_calibration()?, true),
-    };
-    let engine = engines::by_name(&args.engine).with_context(|| {
-        format!(
-            "unknown engine {:?}; known engines: {}",
-            args.engine,
-            engines::NAMES.join(", ")
-        )
-    })?;
-    let (dt, dt_source) = match (args.dt, args.fs, signal.sample_interval()) {
-        (Some(dt), _, _) => (Some(dt), "--dt"),
-        (None, Some(fs), _) => (Some(1.0 / fs), "--fs"),
-        (None, None, Some(dt)) => (
-            Some(dt),
-            if signal.sample_rate.is_some() {
-                "wav sample rate"
-            } else {
-                "t column"
-            },
-        ),
-        _ => (None, "none (per sample)"),
-    };
-    let n = signal.len();
-    let delay = args.delay.unwrap_or_else(|| pipeline::default_delay(n));
-    if delay + 2 > n {
-        bail!(
-            "the delay {delay} needs a signal of at least {} samples, but {} has {n}",
-            delay + 2,
-            args.input.display()
-        );
-    }
-    if args.snapshot >= n - delay {
-        bail!(
-            "--snapshot {} is out of range: the embedding has {} snapshots (0 to {})",
-            args.snapshot,
-            n - delay,
-            n - delay - 1
-        );
-    }
-    let options = DetectOptions {
-        delay: Some(delay),
-        max_level: args.max_level,
-        max_cycles: args.max_cycles,
-        rank,
-        modes: if args.exact {
-            ModeKind::Exact
-        } else {
-            ModeKind::Projected
-        },
-        snapshot: args.snapshot,
-        dt: dt.unwrap_or(1.0),
-        components: false,
-    };
-    io::ensure_out_dir(&args.out)?;
-
-    progress.stage(format!(
-        "mrDMD ({} engine, max_level {})",
-        engine.name(),
-        args.max_level
-    ));
-    let det = pipeline::detect(&signal.values, &options, engine.as_ref())?;
-
-    progress.stage("damage index and events");
-    let ctx = gear_context(
+        .map(read_calibration)
+        .transpose()?;
+    let preset = args.protocol.preset()?;
+    let signal = io::read_signal(
+        &args.input,
+        args.protocol.column_sel(preset.as_ref()).as_ref(),
+    )?;
+    let protocol = args.protocol.resolve(
         &signal,
-        &det,
-        dt,
-        args.deg_per_sample,
-        args.samples_per_rev,
-        args.teeth,
-    );
-    let analysis = mrdmd_index::mrdmd_indicator(&det.amplitude, &ctx, &IndexOptions::default())
-        .context("cannot compute the damage index")?;
-    let verdict = calibration.verdict(analysis.indicator.damage_index);
-    if let Some(note) = rounding_limited_note(&det.decomposition) {
-        eprintln!("note: {note}");
-    }
-    if calibration_is_builtin {
-        eprintln!(
-            "note: no --calibration given; the threshold is the built-in one ({}); calibrate on healthy recordings of your machine for a trustworthy verdict",
-            calibration.source
+        explicit.as_ref().and_then(|c| c.configuration.as_ref()),
+    )?;
+    let engine = engines::by_name(&protocol.engine)
+        .with_context(|| format!("unknown engine {:?}", protocol.engine))?;
+    let (specs, unanalysed) = recording::windows(signal.len(), protocol.window, protocol.hop);
+    if specs.is_empty() {
+        bail!(
+            "{} has {} samples, fewer than one window of {}",
+            args.input.display(),
+            signal.len(),
+            protocol.window
         );
     }
+    io::ensure_out_dir(&args.out)?;
+    let builtins = builtin_calibrations()?;
+
+    let m = specs.len();
+    let mut results = Vec::with_capacity(m);
+    for spec in &specs {
+        progress.stage(format!(
+            "mrDMD ({} engine, max_level {}){}",
+            engine.name(),
+            protocol.max_level_requested,
+            if m > 1 {
+                format!(", window {} of {m}", spec.index + 1)
+            } else {
+                String::new()
+            }
+        ));
+        results.push(recording::analyse_window(
+            &signal,
+            *spec,
+            &protocol,
+            engine.as_ref(),
+        )?);
+    }
+
+    let cal_name = args
+        .calibration
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .unwrap_or_default();
+    // every window has the same configuration up to the revolution an angle
+    // column gives: each is checked on its own
+    let choices: Vec<CalibrationChoice> = results
+        .iter()
+        .map(|w| {
+            recording::choose_calibration(
+                explicit.as_ref().map(|c| (c, cal_name.as_str())),
+                &builtins,
+                &w.configuration,
+            )
+        })
+        .collect();
+    let assessments: Vec<Assessment> = results
+        .iter()
+        .zip(&choices)
+        .map(|(w, c)| recording::window_verdict(w, c))
+        .collect();
+    let (overall, needed) = recording::recording_verdict(&assessments, &choices[0]);
 
     progress.stage("writing outputs");
-    io::write_npy_1d(args.out.join("residual.npy"), &det.residual)?;
-    io::write_npy_1d(args.out.join("amplitude.npy"), &det.amplitude)?;
+    let mut window_json = Vec::with_capacity(m);
+    for (w, a) in results.iter().zip(&assessments) {
+        let dir = if m == 1 {
+            args.out.clone()
+        } else {
+            args.out.join(format!("window-{:03}", w.spec.index))
+        };
+        io::ensure_out_dir(&dir)?;
+        let outputs = write_window_outputs(&dir, &signal, w, &protocol, args.no_figures)?;
+        let choice = &choices[w.spec.index];
+        window_json.push(window_summary(
+            w, a, choice, &signal, &protocol, &outputs, &args.out, m,
+        ));
+    }
+    let timings = progress.finish();
+    let summary = summary_json(
+        &args,
+        &signal,
+        &protocol,
+        &results,
+        window_json,
+        &overall,
+        needed,
+        &choices[0],
+        unanalysed,
+        &timings,
+    );
+    io::write_json(args.out.join("summary.json"), &summary)?;
+
+    for w in &results {
+        if let Some(note) = rounding_limited_note(&w.detection.decomposition) {
+            eprintln!("note: {note}");
+        }
+    }
+    let first = &results[0].detection.decomposition;
+    if let Some(from) = first.clamped_from {
+        eprintln!(
+            "warning: max_level {from} is too deep for {} snapshots; lowered to {} (PyDMD's rule)",
+            first.n_snapshots, first.max_level
+        );
+    }
+    if unanalysed > 0 {
+        eprintln!(
+            "note: the last {unanalysed} samples of {} do not fill a window of {} and are not analysed",
+            args.input.display(),
+            protocol.window
+        );
+    }
+    let mrdmd_seconds: f64 = results
+        .iter()
+        .map(|w| w.detection.mrdmd_time.as_secs_f64())
+        .sum();
+    eprintln!(
+        "wrote {} ({m} window{} of {} samples, {} snapshots of length {}, mrDMD {:.2} s)",
+        args.out.display(),
+        if m == 1 { "" } else { "s" },
+        protocol.window,
+        first.n_snapshots,
+        protocol.delay() + 1,
+        mrdmd_seconds
+    );
+    if m > 1 {
+        for (w, a) in results.iter().zip(&assessments) {
+            eprintln!(
+                "window {} (samples {}..{}): {} ({})",
+                w.spec.index,
+                w.spec.start,
+                w.spec.start + w.spec.len,
+                a.verdict.name(),
+                w.damage_index().map_or_else(
+                    || "no index".to_string(),
+                    |d| format!("damage index {d:.1}")
+                )
+            );
+        }
+    }
+    let located = results
+        .iter()
+        .filter_map(|w| w.analysis.as_ref().ok())
+        .find(|a| a.periodic && a.indicator.location_deg.is_some());
+    eprintln!(
+        "verdict: {} ({}{})",
+        overall.verdict.name(),
+        match (m, results[0].damage_index()) {
+            (1, Some(d)) => format!(
+                "damage index {d:.1}, {} events; ",
+                results[0]
+                    .analysis
+                    .as_ref()
+                    .map(|a| a.indicator.events.len())
+                    .unwrap_or(0)
+            ),
+            _ => String::new(),
+        },
+        overall.reason
+    );
+    if let Some(a) = located {
+        eprintln!(
+            "located: repeating once per revolution at {:.1}° in {} revolutions",
+            a.indicator.location_deg.unwrap_or(f64::NAN),
+            a.periodic_revolutions
+        );
+    }
+    Ok(())
+}
+
+/// Writes one window's arrays and figures into `dir`; returns the file names.
+fn write_window_outputs(
+    dir: &Path,
+    signal: &io::Signal,
+    w: &WindowResult,
+    protocol: &Protocol,
+    no_figures: bool,
+) -> anyhow::Result<Vec<String>> {
+    let det = &w.detection;
+    io::write_npy_1d(dir.join("residual.npy"), &det.residual)?;
+    io::write_npy_1d(dir.join("amplitude.npy"), &det.amplitude)?;
     let mut outputs = vec!["residual.npy".to_string(), "amplitude.npy".to_string()];
-    let axis = x_axis(&signal, &det, dt, args.deg_per_sample);
-    if !args.no_figures {
-        progress.stage("writing figures");
-        for (stem, panel) in figures(&det, &axis, &analysis) {
+    if !no_figures {
+        let axis = x_axis(signal, w, protocol);
+        for (stem, panel) in figures(det, &axis, w.analysis.as_ref().ok()) {
             let fig = Figure::new().panel(panel);
-            for p in fig.save(&args.out, stem)? {
+            for p in fig.save(dir, stem)? {
                 outputs.push(
                     p.file_name()
                         .map(|f| f.to_string_lossy().into_owned())
@@ -230,57 +273,7 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
             }
         }
     }
-    outputs.push("summary.json".into());
-    let timings = progress.finish();
-    let summary = summary_json(
-        &args,
-        &signal,
-        &det,
-        &options,
-        engine.name(),
-        dt,
-        dt_source,
-        &axis,
-        &outputs,
-        &timings,
-        &analysis,
-        &calibration,
-        calibration_is_builtin,
-    );
-    io::write_json(args.out.join("summary.json"), &summary)?;
-    if let Some(from) = det.decomposition.clamped_from {
-        eprintln!(
-            "warning: max_level {from} is too deep for {} snapshots; lowered to {} (PyDMD's rule)",
-            det.decomposition.n_snapshots, det.decomposition.max_level
-        );
-    }
-    eprintln!(
-        "wrote {} ({} snapshots of length {}, mrDMD {:.2} s)",
-        args.out.display(),
-        det.decomposition.n_snapshots,
-        det.delay + 1,
-        det.mrdmd_time.as_secs_f64()
-    );
-    let ind = &analysis.indicator;
-    eprintln!(
-        "verdict: {} (damage index {:.1}, threshold {:.1} at a false-alarm rate of {}; {} events{})",
-        match verdict {
-            crate::detection::calibrate::Verdict::Damaged => "damaged",
-            crate::detection::calibrate::Verdict::Healthy => "healthy",
-        },
-        ind.damage_index,
-        calibration.threshold,
-        calibration.false_alarm_rate,
-        ind.events.len(),
-        match (analysis.periodic, ind.location_deg) {
-            (true, Some(a)) => format!(
-                ", repeating once per revolution at {a:.1}° in {} revolutions",
-                analysis.periodic_revolutions
-            ),
-            _ => String::new(),
-        }
-    );
-    Ok(())
+    Ok(outputs)
 }
 
 /// The x axis of the residual figures.
@@ -290,13 +283,11 @@ struct Axis {
     name: &'static str,
 }
 
-fn x_axis(
-    signal: &io::Signal,
-    det: &Detection,
-    dt: Option<f64>,
-    deg_per_sample: Option<f64>,
-) -> Axis {
-    let (i0, len) = (det.snapshot, det.residual.len());
+fn x_axis(signal: &io::Signal, w: &WindowResult, protocol: &Protocol) -> Axis {
+    let det = &w.detection;
+    // sample indices of r_i in the recording
+    let i0 = w.spec.start + det.snapshot;
+    let len = det.residual.len();
     if let Some(angle) = &signal.angle_deg {
         return Axis {
             x: angle[i0..i0 + len].to_vec(),
@@ -304,14 +295,14 @@ fn x_axis(
             name: "degrees (angle_deg column)",
         };
     }
-    if let Some(rate) = deg_per_sample {
+    if let Some(rate) = protocol.deg_per_sample {
         return Axis {
             x: (i0..i0 + len).map(|k| k as f64 * rate).collect(),
             unit: XUnit::Degrees,
             name: "degrees (--deg-per-sample)",
         };
     }
-    if let Some(dt) = dt {
+    if let Some(dt) = protocol.dt {
         return Axis {
             x: (i0..i0 + len).map(|k| k as f64 * dt).collect(),
             unit: if signal.sample_rate.is_some() || signal.t.is_none() {
@@ -329,30 +320,36 @@ fn x_axis(
     }
 }
 
-fn figures(det: &Detection, axis: &Axis, analysis: &MrdmdAnalysis) -> Vec<(&'static str, Panel)> {
+fn figures(
+    det: &Detection,
+    axis: &Axis,
+    analysis: Option<&MrdmdAnalysis>,
+) -> Vec<(&'static str, Panel)> {
     let i = det.snapshot;
-    let events = &analysis.indicator.events;
-    let ev_x: Vec<f64> = events.iter().map(|e| axis.x[e.sample]).collect();
-    let ev_y: Vec<f64> = events.iter().map(|e| e.amplitude).collect();
     let mut amplitude = Panel::new(format!("Instantaneous amplitude |H(r_{i})|"))
         .x_unit(axis.unit.clone())
         .y_label("amplitude")
-        .line(axis.x.clone(), det.amplitude.clone(), format!("|H(r_{i})|"))
-        .points(
+        .line(axis.x.clone(), det.amplitude.clone(), format!("|H(r_{i})|"));
+    if let Some(analysis) = analysis {
+        let events = &analysis.indicator.events;
+        let ev_x: Vec<f64> = events.iter().map(|e| axis.x[e.sample]).collect();
+        let ev_y: Vec<f64> = events.iter().map(|e| e.amplitude).collect();
+        amplitude = amplitude.points(
             ev_x,
             ev_y,
             format!("events ({})", events.len()),
             Rgb::palette(3),
         );
-    if analysis.periodic && axis.unit == XUnit::Degrees {
-        if let Some(loc) = analysis.indicator.location_deg {
-            let (lo, hi) = (axis.x[0], axis.x[axis.x.len() - 1]);
-            let mut a = loc + 360.0 * (lo / 360.0).floor();
-            while a <= hi {
-                if a >= lo {
-                    amplitude = amplitude.vline(a, format!("{:.0}°", a), Rgb::palette(1));
+        if analysis.periodic && axis.unit == XUnit::Degrees {
+            if let Some(loc) = analysis.indicator.location_deg {
+                let (lo, hi) = (axis.x[0], axis.x[axis.x.len() - 1]);
+                let mut a = loc + 360.0 * (lo / 360.0).floor();
+                while a <= hi {
+                    if a >= lo {
+                        amplitude = amplitude.vline(a, format!("{:.0}°", a), Rgb::palette(1));
+                    }
+                    a += 360.0;
                 }
-                a += 360.0;
             }
         }
     }
@@ -371,39 +368,41 @@ fn figures(det: &Detection, axis: &Axis, analysis: &MrdmdAnalysis) -> Vec<(&'sta
     ]
 }
 
+/// The summary of one window (also the top level of a one-window summary).
 #[allow(clippy::too_many_arguments)]
-fn summary_json(
-    args: &DetectArgs,
+fn window_summary(
+    w: &WindowResult,
+    assessment: &Assessment,
+    choice: &CalibrationChoice,
     signal: &io::Signal,
-    det: &Detection,
-    options: &DetectOptions,
-    engine: &str,
-    dt: Option<f64>,
-    dt_source: &str,
-    axis: &Axis,
+    protocol: &Protocol,
     outputs: &[String],
-    timings: &crate::progress::Timings,
-    analysis: &MrdmdAnalysis,
-    calibration: &Calibration,
-    calibration_is_builtin: bool,
+    out_dir: &Path,
+    m: usize,
 ) -> serde_json::Value {
-    let ind = &analysis.indicator;
-    let verdict = calibration.verdict(ind.damage_index);
-    // event positions in the input's samples (r_i starts at sample i)
-    let events: Vec<_> = ind
-        .events
-        .iter()
-        .map(|e| {
-            json!({
-                "sample": det.snapshot + e.sample,
-                "time": e.time.map(|t| t + det.snapshot as f64 * dt.unwrap_or(1.0)),
-                "angle_deg": e.angle_deg,
-                "x": axis.x.get(e.sample),
-                "amplitude": e.amplitude,
-                "strength": e.strength,
-            })
+    let det = &w.detection;
+    let dt = protocol.dt;
+    let axis = x_axis(signal, w, protocol);
+    let offset = w.spec.start + det.snapshot;
+    let analysis = w.analysis.as_ref().ok();
+    let events: Vec<_> = analysis
+        .map(|a| {
+            a.indicator
+                .events
+                .iter()
+                .map(|e| {
+                    json!({
+                        "sample": offset + e.sample,
+                        "time": e.time.map(|t| t + offset as f64 * dt.unwrap_or(1.0)),
+                        "angle_deg": e.angle_deg,
+                        "x": axis.x.get(e.sample),
+                        "amplitude": e.amplitude,
+                        "strength": e.strength,
+                    })
+                })
+                .collect()
         })
-        .collect();
+        .unwrap_or_default();
     let dec = &det.decomposition;
     let levels: Vec<_> = dec
         .levels
@@ -419,6 +418,7 @@ fn summary_json(
                 "bins": bins.iter().map(|b| json!({
                     "index": b.index, "start": b.start, "len": b.len,
                     "rank": b.rank, "slow_modes": b.slow.len(),
+                    "fit": b.fit.name(),
                     "sigma_ratio": b.sigma_ratio,
                     "slow_eigenvalues": b.slow_eigenvalues().iter().map(|z| [z.re, z.im]).collect::<Vec<_>>(),
                 })).collect::<Vec<_>>(),
@@ -442,24 +442,38 @@ fn summary_json(
         ));
     }
     warnings.extend(rounding_limited_note(dec));
+    let (threshold, calibration) = match choice {
+        CalibrationChoice::Matched {
+            calibration,
+            builtin,
+        } => (
+            Some(calibration.threshold),
+            json!({
+                "builtin": builtin,
+                "source": calibration.source,
+                "false_alarm_rate": calibration.false_alarm_rate,
+                "false_alarm_bound": calibration.false_alarm_bound,
+                "n_healthy": calibration.n_healthy,
+                "order_statistic": calibration.order_statistic,
+            }),
+        ),
+        CalibrationChoice::Uncalibrated { mismatches, .. } => (
+            None,
+            json!({ "builtin": false, "matched": false, "mismatches": mismatches }),
+        ),
+    };
+    let dir = if m == 1 {
+        String::new()
+    } else {
+        format!("window-{:03}", w.spec.index)
+    };
     json!({
-        "gearscope_version": env!("CARGO_PKG_VERSION"),
-        "command": "detect",
-        "input": signal.info(),
-        "parameters": {
-            "delay": det.delay,
-            "delay_is_default": args.delay.is_none(),
-            "max_level_requested": args.max_level,
-            "max_level": dec.max_level,
-            "max_cycles": options.max_cycles,
-            "svd_rank": args.svd_rank,
-            "rank_rule": format!("{:?}", options.rank),
-            "modes": format!("{:?}", options.modes).to_lowercase(),
-            "snapshot": det.snapshot,
-            "dt": dt,
-            "dt_source": dt_source,
-            "engine": engine,
-        },
+        "window": w.spec.index,
+        "start": w.spec.start,
+        "samples": w.spec.len,
+        "directory": if m == 1 { out_dir.display().to_string() } else { out_dir.join(&dir).display().to_string() },
+        "outputs": outputs,
+        "configuration": w.configuration,
         "warnings": warnings,
         "snapshots": dec.n_snapshots,
         "snapshot_length": det.delay + 1,
@@ -468,66 +482,159 @@ fn summary_json(
             "length": det.residual.len(),
             "rms": rms,
             "amplitude_max": amax,
-            "amplitude_argmax_sample": det.snapshot + imax,
+            "amplitude_argmax_sample": offset + imax,
             "amplitude_argmax_x": axis.x.get(imax),
             "x_axis": axis.name,
         },
         "run_time_seconds": {
             "mrdmd": det.mrdmd_time.as_secs_f64(),
             "hilbert": det.hilbert_time.as_secs_f64(),
-            "total": timings.total_seconds,
-            "stages": timings.stages,
         },
-        "damage_index": ind.damage_index,
-        "threshold": calibration.threshold,
-        "verdict": verdict,
+        "damage_index": w.damage_index(),
+        "threshold": threshold,
+        "verdict": assessment.verdict,
+        "verdict_reason": assessment.reason,
         "events": events,
         "detection": {
             "index": "kurtosis of the squared envelope of r_i (Pearson, scipy.stats.kurtosis(e**2, fisher=False))",
-            "location_deg": ind.location_deg,
-            "periodic": analysis.periodic,
-            "periodic_revolutions": analysis.periodic_revolutions,
-            "samples_per_rev": analysis.samples_per_rev,
-            "revolution_source": analysis.revolution_source,
-            "features": ind.features,
-            "calibration": {
-                "builtin": calibration_is_builtin,
-                "source": calibration.source,
-                "false_alarm_rate": calibration.false_alarm_rate,
-                "false_alarm_bound": calibration.false_alarm_bound,
-                "n_healthy": calibration.n_healthy,
-                "order_statistic": calibration.order_statistic,
-            },
+            "location_deg": analysis.and_then(|a| a.indicator.location_deg),
+            "periodic": analysis.map(|a| a.periodic),
+            "periodic_revolutions": analysis.map(|a| a.periodic_revolutions),
+            "samples_per_rev": analysis.map(|a| a.samples_per_rev),
+            "revolution_source": analysis.map(|a| a.revolution_source),
+            "features": analysis.map(|a| &a.indicator.features),
+            "calibration": calibration,
         },
-        "outputs": outputs,
     })
 }
 
-/// What is known of the gear's rotation over the analysed residual `r_i`.
-fn gear_context(
+#[allow(clippy::too_many_arguments)]
+fn summary_json(
+    args: &DetectArgs,
     signal: &io::Signal,
-    det: &Detection,
-    dt: Option<f64>,
-    deg_per_sample: Option<f64>,
-    samples_per_rev: Option<f64>,
-    teeth: usize,
-) -> GearContext {
-    let (i0, len) = (det.snapshot, det.residual.len());
-    GearContext {
-        angle_deg: signal.angle_deg.as_ref().map(|a| a[i0..i0 + len].to_vec()),
-        samples_per_rev: samples_per_rev.or(deg_per_sample.map(|r| 360.0 / r)),
-        teeth: Some(teeth),
-        dt,
+    protocol: &Protocol,
+    results: &[WindowResult],
+    windows: Vec<serde_json::Value>,
+    overall: &Assessment,
+    needed: Option<usize>,
+    choice: &CalibrationChoice,
+    unanalysed: usize,
+    timings: &crate::progress::Timings,
+) -> serde_json::Value {
+    let m = results.len();
+    let first = &results[0];
+    let parameters = json!({
+        "delay": protocol.delay(),
+        "delay_is_default": protocol.sources.get("delay") == Some(&"default"),
+        "max_level_requested": protocol.max_level_requested,
+        "max_level": first.detection.decomposition.max_level,
+        "max_cycles": protocol.options.max_cycles,
+        "svd_rank": protocol.svd_rank,
+        "rank_rule": format!("{:?}", protocol.options.rank),
+        "modes": format!("{:?}", protocol.options.modes).to_lowercase(),
+        "snapshot": protocol.options.snapshot,
+        "dt": protocol.dt,
+        "dt_source": protocol.dt_source,
+        "engine": protocol.engine,
+        "window": protocol.window,
+        "hop": protocol.hop,
+        "teeth": protocol.teeth,
+        "samples_per_rev": protocol.samples_per_rev,
+        "preset": args.protocol.preset,
+        "calibration_file": args.calibration.as_ref().map(|p| p.display().to_string()),
+        "sources": protocol.sources,
+    });
+    let recording = json!({
+        "samples": signal.len(),
+        "windows": m,
+        "window": protocol.window,
+        "hop": protocol.hop,
+        "unanalysed_tail_samples": unanalysed,
+        "damaged_windows": windows.iter().filter(|w| w["verdict"] == "damaged").count(),
+        "damaged_windows_needed": needed,
+        "rule": "damaged when at least ceil(m * bound / alpha) of the m windows are damaged (Markov's inequality keeps the false-alarm rate at most alpha; docs/detection.md)",
+    });
+    let base = json!({
+        "gearscope_version": env!("CARGO_PKG_VERSION"),
+        "command": "detect",
+        "input": signal.info(),
+        "parameters": parameters,
+        "recording": recording,
+        "verdict": overall.verdict,
+        "verdict_reason": overall.reason,
+        "run_time_seconds_total": timings.total_seconds,
+        "run_time_stages": timings.stages,
+    });
+    let mut summary = base.as_object().cloned().unwrap_or_default();
+    if m == 1 {
+        // one window: its fields at the top level (the layout of earlier releases)
+        if let Some(obj) = windows[0].as_object() {
+            for (k, v) in obj {
+                if k == "verdict" || k == "verdict_reason" {
+                    continue;
+                }
+                summary.insert(k.clone(), v.clone());
+            }
+        }
+        if let Some(rt) = summary
+            .get_mut("run_time_seconds")
+            .and_then(|v| v.as_object_mut())
+        {
+            rt.insert("total".into(), json!(timings.total_seconds));
+            rt.insert("stages".into(), json!(timings.stages));
+        }
+        let mut outputs: Vec<String> = windows[0]["outputs"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|v| v.as_str().map(String::from))
+                    .collect()
+            })
+            .unwrap_or_default();
+        outputs.push("summary.json".into());
+        summary.insert("outputs".into(), json!(outputs));
+    } else {
+        let indices: Vec<f64> = results.iter().filter_map(|w| w.damage_index()).collect();
+        summary.insert(
+            "damage_index".into(),
+            json!(indices
+                .iter()
+                .copied()
+                .fold(None, |acc: Option<f64>, v| Some(
+                    acc.map_or(v, |a| a.max(v))
+                ))),
+        );
+        summary.insert(
+            "threshold".into(),
+            match choice {
+                CalibrationChoice::Matched { calibration, .. } => json!(calibration.threshold),
+                _ => serde_json::Value::Null,
+            },
+        );
+        summary.insert("configuration".into(), json!(first.configuration));
+        summary.insert("windows".into(), json!(windows.clone()));
+        summary.insert(
+            "outputs".into(),
+            json!(windows
+                .iter()
+                .map(|w| w["directory"].clone())
+                .chain(std::iter::once(json!("summary.json")))
+                .collect::<Vec<_>>()),
+        );
     }
+    if m == 1 {
+        summary.insert("windows".into(), json!(windows));
+    }
+    serde_json::Value::Object(summary)
 }
 
-/// The built-in calibration of the mrDMD index (simulator healthy scenarios).
+/// The built-in calibration of the evaluation grid's configuration (every
+/// 4th simulator sample); see [`crate::detection::builtin`].
 pub fn builtin_calibration() -> anyhow::Result<Calibration> {
-    let c: Calibration = serde_json::from_str(include_str!(
-        "../../assets/calibration-mrdmd-simulator.json"
-    ))
-    .context("the built-in calibration is corrupt")?;
-    Ok(c)
+    builtin_calibrations()?
+        .into_iter()
+        .next()
+        .context("gearscope has no built-in calibration")
 }
 
 /// Reads a calibration JSON file of the mrDMD index.
@@ -536,7 +643,7 @@ pub fn read_calibration(path: &std::path::Path) -> anyhow::Result<Calibration> {
         .with_context(|| format!("cannot read the calibration file {}", path.display()))?;
     let c: Calibration = serde_json::from_str(&text).map_err(|e| {
         anyhow::anyhow!(
-            "{} is not a calibration file ({e}); use the calibration-mrdmd.json that gearscope evaluate writes",
+            "{} is not a calibration file ({e}); use the calibration.json that gearscope calibrate writes",
             path.display()
         )
     })?;

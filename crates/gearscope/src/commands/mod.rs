@@ -3,6 +3,7 @@
 
 pub mod baseline;
 pub mod bench;
+pub mod calibrate;
 pub mod demo;
 pub mod detect;
 pub mod evaluate;

@@ -12,6 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::configuration::Configuration;
 use super::Method;
 
 /// Errors of the calibration.
@@ -43,6 +44,23 @@ pub enum Verdict {
     Healthy,
     /// Index above the threshold.
     Damaged,
+    /// No calibration is made for the run's configuration (the index is
+    /// still computed and reported).
+    Uncalibrated,
+    /// The index could not be computed (the residual is still written).
+    Unavailable,
+}
+
+impl Verdict {
+    /// Lower-case name, as in `summary.json`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Healthy => "healthy",
+            Verdict::Damaged => "damaged",
+            Verdict::Uncalibrated => "uncalibrated",
+            Verdict::Unavailable => "unavailable",
+        }
+    }
 }
 
 /// A threshold with its provenance, stored with results (`summary.json`)
@@ -65,6 +83,33 @@ pub struct Calibration {
     pub source: String,
     /// The healthy indices themselves (sorted).
     pub healthy_indices: Vec<f64>,
+    /// The configuration the healthy indices were computed under; a
+    /// calibration is used only for runs that match it. `None` in files
+    /// written before calibrations recorded it (such files are never used
+    /// for a verdict).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub configuration: Option<Configuration>,
+    /// Which recording and window each healthy index came from (written by
+    /// `gearscope calibrate`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub healthy_windows: Vec<HealthyWindow>,
+    /// Healthy windows whose index could not be computed, with the reason
+    /// (they are not among the healthy indices).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub excluded_windows: Vec<String>,
+}
+
+/// The provenance of one healthy index.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HealthyWindow {
+    /// The recording (path as given).
+    pub recording: String,
+    /// Window number in the recording.
+    pub window: usize,
+    /// First sample of the window.
+    pub start: usize,
+    /// The window's damage index.
+    pub damage_index: f64,
 }
 
 impl Calibration {
@@ -101,6 +146,32 @@ impl Calibration {
             false_alarm_bound: (n + 1 - k) as f64 / (n + 1) as f64,
             source: source.into(),
             healthy_indices: sorted,
+            configuration: None,
+            healthy_windows: Vec::new(),
+            excluded_windows: Vec::new(),
+        })
+    }
+
+    /// The same calibration, recorded as valid for `configuration`.
+    pub fn for_configuration(mut self, configuration: Configuration) -> Calibration {
+        self.configuration = Some(configuration);
+        self
+    }
+
+    /// The threshold of the same healthy indices for another rate `alpha`
+    /// (the order statistic `k = ⌈(n + 1)(1 − α)⌉`), with its bound
+    /// `(n + 1 − k)/(n + 1)`; `None` when `n` is too small for `alpha`.
+    pub fn threshold_at(&self, alpha: f64) -> Option<(f64, f64)> {
+        let n = self.healthy_indices.len();
+        if !(alpha > 0.0 && alpha < 1.0) || n == 0 {
+            return None;
+        }
+        let k = order_statistic(n, alpha);
+        (k >= 1 && k <= n).then(|| {
+            (
+                self.healthy_indices[k - 1],
+                (n + 1 - k) as f64 / (n + 1) as f64,
+            )
         })
     }
 

@@ -11,10 +11,13 @@
 //! - [`mrdmd_index`]: events and damage index of the mrDMD residual envelope;
 //! - [`baselines`]: the indicators of the FFT, TSA and EMD literature;
 //! - [`calibrate`]: thresholds from healthy indices, verdicts;
+//! - [`configuration`]: what a calibration is valid for;
 //! - [`roc`]: ROC curves and their area.
 
 pub mod baselines;
+pub mod builtin;
 pub mod calibrate;
+pub mod configuration;
 pub mod mrdmd_index;
 pub mod roc;
 
