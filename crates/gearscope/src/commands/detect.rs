@@ -153,7 +153,7 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
         let outputs = write_window_outputs(&dir, &signal, w, &protocol, args.no_figures)?;
         let choice = &choices[w.spec.index];
         window_json.push(window_summary(
-            w, a, choice, &signal, &protocol, &outputs, &args.out, m,
+            w, a, choice, &signal, &protocol, &outputs, m,
         ));
     }
     let timings = progress.finish();
@@ -377,7 +377,6 @@ fn window_summary(
     signal: &io::Signal,
     protocol: &Protocol,
     outputs: &[String],
-    out_dir: &Path,
     m: usize,
 ) -> serde_json::Value {
     let det = &w.detection;
@@ -463,7 +462,7 @@ fn window_summary(
         ),
     };
     let dir = if m == 1 {
-        String::new()
+        ".".to_string()
     } else {
         format!("window-{:03}", w.spec.index)
     };
@@ -471,7 +470,7 @@ fn window_summary(
         "window": w.spec.index,
         "start": w.spec.start,
         "samples": w.spec.len,
-        "directory": if m == 1 { out_dir.display().to_string() } else { out_dir.join(&dir).display().to_string() },
+        "directory": dir,
         "outputs": outputs,
         "configuration": w.configuration,
         "warnings": warnings,

@@ -276,6 +276,28 @@ pub fn mrdmd_indicator(
             *slot = v;
         }
     }
+    // Fewer than 360 samples per revolution leave degrees without a sample
+    // between two samples that span them; there the envelope is the linear
+    // interpolation at the degree's centre (degrees that hold a sample keep
+    // their maximum, so finer sampling gives the same result as before).
+    for k in 0..e.len().saturating_sub(1) {
+        let (a0, a1) = (angle(k), angle(k + 1));
+        let (lo, hi) = (a0.min(a1), a0.max(a1));
+        if !(hi - lo > 0.0) || !(hi - lo).is_finite() {
+            continue;
+        }
+        let mut c = (lo - 0.5).ceil() + 0.5; // first degree centre ≥ lo
+        while c < hi {
+            let r = ((c / 360.0).floor() as i64 - lo_rev) as usize;
+            let d = (wrap360(c).floor() as usize).min(359);
+            if let Some(slot) = per_degree.get_mut(r).map(|rev| &mut rev[d]) {
+                if slot.is_nan() {
+                    *slot = e[k] + (e[k + 1] - e[k]) * (c - a0) / (a1 - a0);
+                }
+            }
+            c += 1.0;
+        }
+    }
     let w = half.ceil() as i64;
     let mut synchronous = vec![f64::NAN; 360];
     for (phi, s) in synchronous.iter_mut().enumerate() {
@@ -469,6 +491,51 @@ mod tests {
             "{}",
             a.indicator.damage_index
         );
+    }
+
+    #[test]
+    fn fewer_samples_per_revolution_than_degrees_still_give_an_index() {
+        // 160 samples per revolution (2.25° per sample): degrees between
+        // samples are interpolated instead of leaving every window uncovered
+        let spr = 160.0;
+        let n = 480; // three revolutions
+        let mut e = envelope(n, spr, &[]);
+        for rev in 0..3 {
+            e[rev * 160 + 50] += 6.0; // 112.5° in every revolution
+        }
+        let a = mrdmd_indicator(&e, &ctx(spr), &IndexOptions::default()).unwrap();
+        let loc = a.indicator.location_deg.unwrap();
+        assert!(angular_distance(loc, 112.5) < 3.0, "located at {loc}");
+        assert!(a.periodic, "{a:?}");
+        assert!(a.synchronous.iter().all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn finer_sampling_is_unchanged_by_the_interpolation() {
+        // with at least one sample in every degree nothing is interpolated:
+        // the synchronous envelope is the per-degree maximum of the samples
+        let spr = 3351.0;
+        let e = envelope(8001, spr, &[(69.0, 5.0), (429.0, 5.0)]);
+        let a = mrdmd_indicator(&e, &ctx(spr), &IndexOptions::default()).unwrap();
+        let deg_max = |rev: usize, d: usize| {
+            (0..e.len())
+                .filter(|&k| {
+                    let ang = k as f64 * 360.0 / spr;
+                    (ang / 360.0).floor() as usize == rev && (ang % 360.0).floor() as usize == d
+                })
+                .map(|k| e[k])
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        // φ = 180 with w = 3 (tolerance 5°): revolutions 0 and 1 cover it
+        let want = ((0..2)
+            .map(|r| {
+                (177..=183)
+                    .map(|d| deg_max(r, d))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .sum::<f64>())
+            / 2.0;
+        assert_eq!(a.synchronous[180], want);
     }
 
     #[test]
