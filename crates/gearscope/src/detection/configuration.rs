@@ -113,57 +113,40 @@ impl Configuration {
                 this_run: r,
             })
         };
-        if self.samples != calibrated.samples {
-            push(
-                "samples",
-                calibrated.samples.to_string(),
-                self.samples.to_string(),
-            );
-        }
-        if self.delay != calibrated.delay {
-            push(
-                "delay",
-                calibrated.delay.to_string(),
-                self.delay.to_string(),
-            );
-        }
-        if self.max_level != calibrated.max_level {
-            push(
+        let (c, r) = (calibrated, self);
+        let exact: [(&'static str, String, String); 7] = [
+            ("samples", c.samples.to_string(), r.samples.to_string()),
+            ("delay", c.delay.to_string(), r.delay.to_string()),
+            (
                 "max_level",
-                calibrated.max_level.to_string(),
-                self.max_level.to_string(),
-            );
-        }
-        if !rel_close(self.max_cycles, calibrated.max_cycles, 1e-12) {
-            push(
+                c.max_level.to_string(),
+                r.max_level.to_string(),
+            ),
+            (
                 "max_cycles",
-                calibrated.max_cycles.to_string(),
-                self.max_cycles.to_string(),
-            );
+                c.max_cycles.to_string(),
+                r.max_cycles.to_string(),
+            ),
+            ("rank_rule", c.rank_rule.clone(), r.rank_rule.clone()),
+            ("modes", c.modes.clone(), r.modes.clone()),
+            ("snapshot", c.snapshot.to_string(), r.snapshot.to_string()),
+        ];
+        for (field, cv, rv) in exact {
+            let same = if field == "max_cycles" {
+                rel_close(c.max_cycles, r.max_cycles, 1e-12)
+            } else {
+                cv == rv
+            };
+            if !same {
+                push(field, cv, rv);
+            }
         }
-        if self.rank_rule != calibrated.rank_rule {
-            push(
-                "rank_rule",
-                calibrated.rank_rule.clone(),
-                self.rank_rule.clone(),
-            );
-        }
-        if self.modes != calibrated.modes {
-            push("modes", calibrated.modes.clone(), self.modes.clone());
-        }
-        if self.snapshot != calibrated.snapshot {
-            push(
-                "snapshot",
-                calibrated.snapshot.to_string(),
-                self.snapshot.to_string(),
-            );
-        }
-        if let (Some(a), Some(b)) = (self.sample_interval, calibrated.sample_interval) {
+        if let (Some(a), Some(b)) = (r.sample_interval, c.sample_interval) {
             if !rel_close(a, b, 1e-6) {
                 push("sample_interval", b.to_string(), a.to_string());
             }
         }
-        match (self.samples_per_rev, calibrated.samples_per_rev) {
+        match (r.samples_per_rev, c.samples_per_rev) {
             (Some(a), Some(b)) if !rel_close(a, b, 5e-3) => {
                 push("samples_per_rev", format!("{b:.2}"), format!("{a:.2}"))
             }
@@ -171,22 +154,14 @@ impl Configuration {
             (Some(a), None) => push("samples_per_rev", "unknown".into(), format!("{a:.2}")),
             _ => {}
         }
-        if self.teeth != calibrated.teeth {
-            push(
-                "teeth",
-                calibrated.teeth.to_string(),
-                self.teeth.to_string(),
-            );
+        if r.teeth != c.teeth {
+            push("teeth", c.teeth.to_string(), r.teeth.to_string());
         }
-        if engine_class(&self.engine) != engine_class(&calibrated.engine) {
-            push("engine", calibrated.engine.clone(), self.engine.clone());
+        if engine_class(&r.engine) != engine_class(&c.engine) {
+            push("engine", c.engine.clone(), r.engine.clone());
         }
-        if self.detector != calibrated.detector {
-            push(
-                "detector",
-                calibrated.detector.clone(),
-                self.detector.clone(),
-            );
+        if r.detector != c.detector {
+            push("detector", c.detector.clone(), r.detector.clone());
         }
         out
     }
