@@ -521,14 +521,22 @@ pub fn summarise(
 /// each; the outcomes come back in [`recordings`] order. Indicators already
 /// in `reuse` (same recording, same method — from an earlier run with the
 /// same detector settings) are taken from there instead of recomputed.
+///
+/// `finished` is called with every outcome computed here (not the reused
+/// ones) as soon as it exists, so that the caller can keep it (the
+/// command's checkpoint file). A recording that fails does not stop the
+/// others: every recording is attempted, and the first error is returned
+/// after all of them.
 pub fn run(
     cfg: &EvalConfig,
     engine: &dyn TimeDelayMrdmd,
     reuse: &[Outcome],
     tick: &(dyn Fn() + Sync),
+    finished: &(dyn Fn(&Outcome) + Sync),
 ) -> anyhow::Result<Vec<Outcome>> {
     let recs = recordings(cfg);
-    recs.par_iter()
+    let all: Vec<anyhow::Result<Outcome>> = recs
+        .par_iter()
         .map(|r| {
             let known: Vec<Indicator> = reuse
                 .iter()
@@ -550,7 +558,11 @@ pub fn run(
                     seconds: 0.0,
                 })
             } else {
-                analyse_methods(r, cfg, &missing, engine)
+                let o = analyse_methods(r, cfg, &missing, engine);
+                if let Ok(o) = &o {
+                    finished(o);
+                }
+                o
             };
             tick();
             let mut o = o.map_err(|e| {
@@ -564,7 +576,57 @@ pub fn run(
                 .sort_by_key(|i| cfg.methods.iter().position(|m| *m == i.method));
             Ok(o)
         })
-        .collect()
+        .collect();
+    let failed = all.iter().filter(|o| o.is_err()).count();
+    let mut out = Vec::with_capacity(all.len());
+    for o in all {
+        match o {
+            Ok(o) => out.push(o),
+            Err(e) => {
+                return Err(e.context(format!(
+                    "{failed} of {} recordings failed; the others are kept in the checkpoint",
+                    recs.len()
+                )))
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// One line of an evaluation's checkpoint (`outcomes.partial.jsonl`): an
+/// outcome and the configuration it was computed under (outcomes of
+/// another configuration are not reused).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckpointLine {
+    /// [`EvalConfig::fingerprint`] of the run that computed it.
+    pub fingerprint: String,
+    /// The outcome.
+    pub outcome: Outcome,
+}
+
+impl EvalConfig {
+    /// What an outcome depends on besides its recording: the mrDMD
+    /// configuration (sample step, delay, levels, rank rule, engine, index
+    /// version) — the baselines depend on the sample step only, which it
+    /// contains.
+    pub fn fingerprint(&self) -> String {
+        serde_json::to_string(&self.mrdmd_configuration()).unwrap_or_default()
+    }
+}
+
+/// The outcomes of a checkpoint file's lines whose fingerprint is `fp`
+/// (an unreadable last line, from a run killed while writing it, is
+/// skipped), and how many lines were skipped.
+pub fn read_checkpoint(text: &str, fp: &str) -> (Vec<Outcome>, usize) {
+    let mut out = Vec::new();
+    let mut skipped = 0;
+    for line in text.lines().filter(|l| !l.trim().is_empty()) {
+        match serde_json::from_str::<CheckpointLine>(line) {
+            Ok(c) if c.fingerprint == fp => out.push(c.outcome),
+            _ => skipped += 1,
+        }
+    }
+    (out, skipped)
 }
 
 /// `0.42` as `42 %` (`–` for NaN).

@@ -84,6 +84,63 @@ fn a_tiny_evaluation_writes_every_output_and_reuses_its_outcomes() {
     };
     assert_eq!(pick(&csv, "mrdmd"), pick(&csv2, "mrdmd"));
     assert_eq!(pick(&csv2, "tsa").len(), 3);
+    // a finished run leaves no checkpoint
+    assert!(!out.join("outcomes.partial.jsonl").exists());
+    assert!(!out2.join("outcomes.partial.jsonl").exists());
+
+    // a run killed halfway left a checkpoint: the same command resumes from
+    // it (the checkpointed outcome is taken as it is, not recomputed), and
+    // lines of another configuration or a torn last line are not reused
+    let outcomes: Vec<gearscope::evaluate::Outcome> =
+        serde_json::from_str(&std::fs::read_to_string(out.join("outcomes.json")).unwrap()).unwrap();
+    let mut marked = outcomes[0].clone();
+    marked
+        .indicators
+        .retain(|i| i.method == gearscope::detection::Method::Mrdmd);
+    marked.indicators[0].damage_index = 12345.5;
+    let cfg = gearscope::evaluate::EvalConfig {
+        decimate: 8,
+        ..Default::default()
+    };
+    let line = |fingerprint: String, o: &gearscope::evaluate::Outcome| {
+        serde_json::to_string(&gearscope::evaluate::CheckpointLine {
+            fingerprint,
+            outcome: o.clone(),
+        })
+        .unwrap()
+    };
+    let mut other = marked.clone();
+    other.recording = outcomes[1].recording.clone();
+    other.indicators[0].damage_index = 999.0;
+    let other_cfg = gearscope::evaluate::EvalConfig {
+        decimate: 4,
+        ..Default::default()
+    };
+    let out3 = dir.path().join("ev3");
+    std::fs::create_dir_all(&out3).unwrap();
+    std::fs::write(
+        out3.join("outcomes.partial.jsonl"),
+        format!(
+            "{}\n{}\n{{\"fingerprint\": \"torn",
+            line(cfg.fingerprint(), &marked),
+            line(other_cfg.fingerprint(), &other)
+        ),
+    )
+    .unwrap();
+    let mut args: Vec<&str> = common.to_vec();
+    args.extend(["--methods", "mrdmd", "--out", out3.to_str().unwrap()]);
+    let (ok, _, stderr) = run(&args);
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("resuming from"), "{stderr}");
+    assert!(stderr.contains("1 outcomes (2 lines"), "{stderr}");
+    let csv3 = std::fs::read_to_string(out3.join("indices.csv")).unwrap();
+    let mrdmd3 = pick(&csv3, "mrdmd");
+    assert!(mrdmd3.contains(&"12345.5".to_string()), "{csv3}");
+    assert!(!mrdmd3.contains(&"999".to_string()), "{csv3}");
+    // the other recordings were computed afresh, with the same numbers as before
+    let fresh: Vec<_> = pick(&csv, "mrdmd").into_iter().skip(1).collect();
+    assert_eq!(mrdmd3.into_iter().skip(1).collect::<Vec<_>>(), fresh);
+    assert!(!out3.join("outcomes.partial.jsonl").exists());
 }
 
 #[test]

@@ -7,6 +7,13 @@
 //! per-scenario tables), `DIR/indices.csv` (one row per recording and
 //! method), `DIR/roc-w{5,13}.{png,svg}` and `DIR/calibration-{method}.json`
 //! (pooled healthy calibration, usable with `gearscope detect --calibration`).
+//!
+//! Every outcome is appended to `DIR/outcomes.partial.jsonl` as soon as it
+//! is computed (with the configuration it was computed under); a run killed
+//! halfway and started again with the same command and `--out` resumes from
+//! it, so a long evaluation (the paper's full rate) can be split over many
+//! invocations and its checkpoint committed between them. The checkpoint is
+//! removed once `outcomes.json` is written.
 
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -149,7 +156,7 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         engine: engine.name().to_string(),
         ..EvalConfig::default()
     };
-    let reuse: Vec<Outcome> = match &args.reuse {
+    let mut reuse: Vec<Outcome> = match &args.reuse {
         None => Vec::new(),
         Some(dir) => {
             let path = dir.join("outcomes.json");
@@ -164,6 +171,50 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         }
     };
     io::ensure_out_dir(&args.out)?;
+    // the checkpoint: every outcome is appended as it is computed, and a
+    // later run into the same directory resumes from it
+    let checkpoint_path = args.out.join("outcomes.partial.jsonl");
+    let fingerprint = cfg.fingerprint();
+    if let Ok(text) = std::fs::read_to_string(&checkpoint_path) {
+        let (kept, skipped) = evaluate::read_checkpoint(&text, &fingerprint);
+        eprintln!(
+            "resuming from {}: {} outcomes{}",
+            checkpoint_path.display(),
+            kept.len(),
+            if skipped > 0 {
+                format!(" ({skipped} lines of another configuration or unreadable, not reused)")
+            } else {
+                String::new()
+            }
+        );
+        reuse.extend(kept);
+    }
+    let checkpoint = std::sync::Mutex::new(
+        std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&checkpoint_path)
+            .with_context(|| format!("cannot open the checkpoint {}", checkpoint_path.display()))?,
+    );
+    let keep = |o: &Outcome| {
+        let line = evaluate::CheckpointLine {
+            fingerprint: fingerprint.clone(),
+            outcome: o.clone(),
+        };
+        if let (Ok(mut text), Ok(mut f)) = (serde_json::to_string(&line), checkpoint.lock()) {
+            text.push('\n');
+            // one write per line: a killed run leaves at most one torn last line
+            if f.write_all(text.as_bytes())
+                .and_then(|_| f.flush())
+                .is_err()
+            {
+                eprintln!(
+                    "warning: cannot append to the checkpoint {}",
+                    checkpoint_path.display()
+                );
+            }
+        }
+    };
 
     let total = evaluate::recordings(&cfg).len();
     let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
@@ -197,12 +248,15 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         .num_threads(args.threads.unwrap_or(0))
         .build()
         .context("cannot start the worker threads")?;
-    let outcomes = pool.install(|| evaluate::run(&cfg, engine.as_ref(), &reuse, &tick))?;
+    let outcomes = pool.install(|| evaluate::run(&cfg, engine.as_ref(), &reuse, &tick, &keep))?;
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     let ev = evaluate::summarise(&cfg, &outcomes, wall)?;
 
     write_outputs(&args, &ev, &outcomes)?;
+    // outcomes.json now holds every outcome; the checkpoint has done its job
+    drop(checkpoint);
+    let _ = std::fs::remove_file(&checkpoint_path);
     print!("{}", evaluate::markdown_table(&ev));
     let _ = std::io::stdout().flush();
     eprintln!(
