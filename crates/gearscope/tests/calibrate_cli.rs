@@ -301,3 +301,37 @@ fn the_builtin_grid_calibration_is_found_by_configuration() {
     assert!(s["verdict"] == "healthy" || s["verdict"] == "damaged");
     assert!(s["threshold"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn two_runs_into_one_output_directory_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = write_recording(dir.path(), "r.csv", 1500, 5);
+    let out = dir.path().join("det");
+    std::fs::create_dir_all(&out).unwrap();
+    // a live process (pid 1) holds the directory
+    std::fs::write(out.join(".gearscope.lock"), "1\n").unwrap();
+    let args = [
+        "detect",
+        f.to_str().unwrap(),
+        "--delay",
+        "300",
+        "--max-level",
+        "3",
+        "--no-figures",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let (ok, _, err) = run(&args);
+    assert!(!ok);
+    assert!(
+        err.contains("another gearscope run (process 1) is writing into"),
+        "{err}"
+    );
+    assert!(!out.join("summary.json").exists());
+    // a lock left by a killed run is taken over, and removed at the end
+    std::fs::write(out.join(".gearscope.lock"), "4000000000\n").unwrap();
+    let (ok, _, err) = run(&args);
+    assert!(ok, "{err}");
+    assert!(out.join("summary.json").exists());
+    assert!(!out.join(".gearscope.lock").exists());
+}

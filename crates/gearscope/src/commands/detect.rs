@@ -94,6 +94,7 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
         );
     }
     io::ensure_out_dir(&args.out)?;
+    let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
     let builtins = builtin_calibrations()?;
 
     let m = specs.len();

@@ -171,6 +171,7 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         }
     };
     io::ensure_out_dir(&args.out)?;
+    let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
     // the checkpoint: every outcome is appended as it is computed, and a
     // later run into the same directory resumes from it
     let checkpoint_path = args.out.join("outcomes.partial.jsonl");
