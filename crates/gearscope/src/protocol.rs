@@ -117,7 +117,8 @@ pub struct Preset {
 
 /// The presets gearscope ships.
 pub fn presets() -> Vec<Preset> {
-    vec![Preset {
+    vec![
+        Preset {
         name: "paper",
         description: "the paper's simulator configuration: 40201 samples at dt = 0.015, d = 32000, max_level 11, 16-tooth gear",
         window: 40201,
@@ -127,8 +128,30 @@ pub fn presets() -> Vec<Preset> {
         teeth: gearsim::model::TEETH as usize,
         column: None,
         sample_interval: Some(gearsim::model::OUTPUT_STEP),
+    },
+    Preset {
+        name: "gfd-30hz",
+        description: "the NREL/SpectraQuest gearbox recordings at the 30 Hz setting (Gearbox Fault Diagnosis Data): channel a4, the 32-tooth input pinion at 431 samples per revolution, d = 5 revolutions, windows of 40 revolutions, max_level 8 (docs/detection.md, real recordings)",
+        window: GFD_REVOLUTION_SAMPLES * 40,
+        delay: GFD_REVOLUTION_SAMPLES * 5,
+        max_level: 8,
+        samples_per_rev: Some(GFD_REVOLUTION_SAMPLES as f64),
+        teeth: 32,
+        column: Some("a4"),
+        sample_interval: None,
     }]
 }
+
+/// Samples per revolution of the input pinion of the SpectraQuest gearbox
+/// at the 30 Hz setting, estimated from the recordings without their labels:
+/// the strongest line is the 32-tooth mesh at 13.44–13.50 samples, so a
+/// revolution is 430.2 (0 % load) to 432.1 (80 %) samples; 431 is the
+/// middle (within 0.25 % of every load, inside the index's tolerance), and
+/// the envelope's autocorrelation peaks at 5 revolutions on every recording
+/// (the slowest periodicity: the delay spans it once, so every tooth of
+/// every gear meshes within `r_0`). The deepest bin at max_level 8 has 58
+/// columns, so slow modes reach order 7.4, below the second mesh (order 16).
+pub const GFD_REVOLUTION_SAMPLES: usize = 431;
 
 /// Samples per revolution of the simulator's damaged gear, every `step`-th sample.
 pub fn gearsim_samples_per_rev(step: usize) -> f64 {
@@ -446,5 +469,103 @@ impl Protocol {
         mrdmd::mrdmd::effective_max_level(samples - self.delay(), self.max_level_requested)
             .map(|(l, _)| l)
             .unwrap_or(self.max_level_requested)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn signal(n: usize, columns: &[&str]) -> Signal {
+        Signal {
+            path: "test.csv".into(),
+            format: crate::io::Format::Csv,
+            values: vec![0.0; n],
+            name: columns[0].into(),
+            index: 0,
+            columns: columns.iter().map(|c| c.to_string()).collect(),
+            t: None,
+            angle_deg: None,
+            sample_rate: None,
+        }
+    }
+
+    #[test]
+    fn the_gfd_preset_sets_the_real_data_protocol() {
+        let args = ProtocolArgs {
+            preset: Some("gfd-30hz".into()),
+            ..Default::default()
+        };
+        let p = preset("gfd-30hz").unwrap();
+        assert_eq!(p.column, Some("a4"));
+        let prot = args.resolve(&signal(88_000, &["a4"]), None).unwrap();
+        assert_eq!((prot.window, prot.hop, prot.delay()), (17240, 17240, 2155));
+        assert_eq!(prot.max_level_requested, 8);
+        assert_eq!(prot.samples_per_rev, Some(431.0));
+        assert_eq!(prot.teeth, 32);
+        assert_eq!(prot.sources["window"], "preset");
+        // an option overrides the preset
+        let args = ProtocolArgs {
+            preset: Some("gfd-30hz".into()),
+            delay: Some(1293),
+            ..Default::default()
+        };
+        let prot = args.resolve(&signal(88_000, &["a4"]), None).unwrap();
+        assert_eq!((prot.delay(), prot.sources["delay"]), (1293, "option"));
+    }
+
+    #[test]
+    fn settings_come_from_option_then_calibration_then_preset_then_default() {
+        let cal = Configuration {
+            sample_interval: Some(0.5),
+            samples: 1000,
+            delay: 700,
+            max_level: 5,
+            max_cycles: 2.0,
+            rank_rule: "fixed:12".into(),
+            modes: "exact".into(),
+            snapshot: 1,
+            samples_per_rev: Some(300.0),
+            teeth: 20,
+            engine: "dense".into(),
+            detector: crate::detection::configuration::DETECTOR_VERSION.into(),
+        };
+        let args = ProtocolArgs {
+            max_level: Some(4),
+            ..Default::default()
+        };
+        let p = args.resolve(&signal(5000, &["acc"]), Some(&cal)).unwrap();
+        assert_eq!((p.window, p.delay(), p.max_level_requested), (1000, 700, 4));
+        assert_eq!(p.options.max_cycles, 2.0);
+        assert_eq!(p.options.rank, Rank::Fixed(12));
+        assert_eq!(p.options.modes, ModeKind::Exact);
+        assert_eq!(
+            (p.options.snapshot, p.teeth, p.engine.as_str()),
+            (1, 20, "dense")
+        );
+        assert_eq!((p.samples_per_rev, p.dt), (Some(300.0), Some(0.5)));
+        assert_eq!(p.sources["max_level"], "option");
+        assert_eq!(p.sources["delay"], "calibration");
+        let d = ProtocolArgs::default()
+            .resolve(&signal(40201, &["acc"]), None)
+            .unwrap();
+        assert_eq!(
+            (d.window, d.delay(), d.max_level_requested),
+            (40201, 32000, 11)
+        );
+        assert_eq!(d.sources["delay"], "default");
+        // a window longer than the recording is refused when asked for
+        let long = ProtocolArgs {
+            window: Some(6000),
+            ..Default::default()
+        };
+        let e = long.resolve(&signal(5000, &["acc"]), None).unwrap_err();
+        assert!(e
+            .to_string()
+            .contains("--window 6000 is longer than the recording"));
+        assert!(preset("nope")
+            .unwrap_err()
+            .to_string()
+            .contains("known presets: paper, gfd-30hz"));
     }
 }

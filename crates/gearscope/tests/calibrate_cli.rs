@@ -335,3 +335,62 @@ fn two_runs_into_one_output_directory_are_refused() {
     assert!(out.join("summary.json").exists());
     assert!(!out.join(".gearscope.lock").exists());
 }
+
+#[test]
+fn gzip_recordings_are_read_directly() {
+    use std::io::Write as _;
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = Rng(77);
+    let mut text = String::from("a1,a2,a3,a4\n");
+    for k in 0..1500 {
+        let t = k as f64;
+        let v = (t / 9.0).sin() + 0.2 * rng.next();
+        text.push_str(&format!(
+            "{},{},{},{v:.17e}\n",
+            rng.next(),
+            rng.next(),
+            rng.next()
+        ));
+    }
+    let plain = dir.path().join("rec.csv");
+    std::fs::write(&plain, &text).unwrap();
+    let gz = dir.path().join("rec.csv.gz");
+    let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    enc.write_all(text.as_bytes()).unwrap();
+    let bytes = enc.finish().unwrap();
+    std::fs::write(&gz, &bytes).unwrap();
+    let mut outs = Vec::new();
+    for (name, input) in [("plain", &plain), ("gz", &gz)] {
+        let out = dir.path().join(name);
+        let (ok, _, err) = run(&[
+            "detect",
+            input.to_str().unwrap(),
+            "--column",
+            "a4",
+            "--delay",
+            "300",
+            "--max-level",
+            "3",
+            "--no-figures",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        outs.push(std::fs::read(out.join("residual.npy")).unwrap());
+    }
+    assert_eq!(outs[0], outs[1]);
+    // a truncated gzip file: one sentence, non-zero exit
+    let bad = dir.path().join("bad.csv.gz");
+    std::fs::write(&bad, &bytes[..bytes.len() / 2]).unwrap();
+    let (ok, _, err) = run(&[
+        "detect",
+        bad.to_str().unwrap(),
+        "--column",
+        "a4",
+        "--out",
+        dir.path().join("bad").to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(err.contains("cannot be decompressed"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+}
