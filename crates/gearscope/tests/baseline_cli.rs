@@ -257,3 +257,82 @@ fn bad_input_gives_one_clear_sentence() {
         "positive",
     );
 }
+
+#[test]
+fn every_baseline_reports_its_damage_index() {
+    // the index in summary.json is the library's indicator of the same signal
+    use gearscope::detection::{baselines, GearContext};
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("s.csv");
+    let o = gearscope(&[
+        "simulate",
+        "--preset",
+        "steady-cracked",
+        "--samples",
+        "27000",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    ok(&o);
+    let sig = gearscope::io::read_signal(&sim, None).unwrap();
+    let ctx = GearContext {
+        angle_deg: sig.angle_deg.clone(),
+        samples_per_rev: None,
+        teeth: Some(16),
+        dt: sig.sample_interval(),
+    };
+    for method in ["fft", "tsa", "emd"] {
+        let out = dir.path().join(method);
+        let o = gearscope(&[
+            "baseline",
+            method,
+            sim.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        ok(&o);
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let want = match method {
+            "fft" => baselines::fft_indicator(&sig.values, &ctx),
+            "tsa" => baselines::tsa_indicator(&sig.values, &ctx),
+            _ => baselines::emd_indicator(&sig.values, &ctx),
+        }
+        .unwrap();
+        assert_eq!(
+            s["damage_index"].as_f64().unwrap(),
+            want.damage_index,
+            "{method}"
+        );
+        assert!(s["index"].is_string());
+    }
+    // too short for the spectrum's sidebands: the outputs and a sentence, not an error
+    let short = dir.path().join("short.csv");
+    let text = std::fs::read_to_string(&sim).unwrap();
+    std::fs::write(
+        &short,
+        text.lines().take(6001).collect::<Vec<_>>().join("\n") + "\n",
+    )
+    .unwrap();
+    let out = dir.path().join("short");
+    let o = gearscope(&[
+        "baseline",
+        "fft",
+        short.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    ok(&o);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(s["damage_index"].is_null());
+    assert!(
+        s["index_error"]
+            .as_str()
+            .unwrap()
+            .contains("two revolutions"),
+        "{s}"
+    );
+    assert!(out.join("spectrum.npy").exists());
+}

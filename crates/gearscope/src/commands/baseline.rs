@@ -38,6 +38,7 @@ use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use serde_json::json;
 
+use crate::detection::{baselines, GearContext};
 use crate::io::{self, ColumnSel, Signal};
 use crate::plot::{Figure, Panel, Rgb, XUnit};
 
@@ -87,6 +88,13 @@ pub struct BaselineArgs {
     /// FFT: number of mesh harmonics to mark (including the mesh frequency).
     #[arg(long, default_value_t = 5)]
     pub harmonics: usize,
+    /// Samples per revolution of the monitored gear, for the damage index
+    /// (default: the angle_deg column, else --teeth mesh periods).
+    #[arg(long)]
+    pub samples_per_rev: Option<f64>,
+    /// Teeth of the monitored gear (default 16, the simulator's).
+    #[arg(long, default_value_t = 16)]
+    pub teeth: usize,
     /// Output directory (created if needed).
     #[arg(long)]
     pub out: PathBuf,
@@ -195,6 +203,47 @@ pub fn run(args: BaselineArgs) -> anyhow::Result<()> {
         Method::Tsa => run_tsa(&args, &sig, dt, mesh_period, tach, &mut summary)?,
         Method::Emd => run_emd(&args, &sig, dt, &mut summary)?,
     }
+    // the method's damage indicator (docs/detection.md, the baselines'
+    // indicators), the same one `gearscope evaluate` compares
+    if args.teeth == 0 {
+        bail!("--teeth must be at least 1");
+    }
+    if let Some(s) = args.samples_per_rev {
+        if !(s > 1.0 && s.is_finite()) {
+            bail!("--samples-per-rev must be a number above 1, got {s}");
+        }
+    }
+    let ctx = GearContext {
+        angle_deg: sig.angle_deg.clone(),
+        samples_per_rev: args.samples_per_rev.or(sig
+            .angle_deg
+            .is_none()
+            .then_some(mesh_period * args.teeth as f64)),
+        teeth: Some(args.teeth),
+        dt: dt.map(|d| d.0),
+    };
+    let indicator = match args.method {
+        Method::Fft => baselines::fft_indicator(&sig.values, &ctx),
+        Method::Tsa => baselines::tsa_indicator(&sig.values, &ctx),
+        Method::Emd => baselines::emd_indicator(&sig.values, &ctx),
+    };
+    match indicator {
+        Ok(ind) => {
+            summary["damage_index"] = json!(ind.damage_index);
+            summary["location_deg"] = json!(ind.location_deg);
+            summary["features"] = json!(ind.features);
+            summary["index"] = json!(match args.method {
+                Method::Fft => "sideband energy ratio of the first 3 mesh harmonics",
+                Method::Tsa => "FM4 (kurtosis) of the TSA difference signal",
+                Method::Emd => "kurtosis of the Hilbert envelope of IMF 1",
+            });
+        }
+        Err(e) => {
+            summary["damage_index"] = serde_json::Value::Null;
+            summary["index_error"] = json!(format!("cannot compute the damage index: {e}"));
+        }
+    }
+    summary["samples_per_rev"] = json!(ctx.samples_per_rev());
     summary["run_time_s"] = json!(start.elapsed().as_secs_f64());
     io::write_json(args.out.join("summary.json"), &summary)?;
     Ok(())
