@@ -424,3 +424,42 @@ def test_dense_engine_on_an_impulse(gs, svd_rank, max_level):
     out = gs._core.time_delay_mrdmd(y, d, svd_rank=float(svd_rank), max_level=max_level, engine="dense")
     assert [len(b[0]["slow_eigs"]) for b in out["levels"]] == want
     assert np.linalg.norm(out["residuals"][0] - r0) <= 1e-8 * max(np.linalg.norm(X[:, 0]), 1.0)
+
+
+def chirp_long(n=2400, seed=6):
+    """The chirp at 2400 samples (a small delay leaves many snapshots)."""
+    return chirp_noise(n, seed)
+
+
+# (name, factory, delay, max_level, svd_rank, every fitted bin on the row side)
+ROW_SIDE_CASES = [
+    ("gear", gear_like, 200, 2, 0, True),  # 201 x 2800: L = 2800, 1400, 700
+    ("gear", gear_like, 200, 4, 0, False),  # L = 350, 175 from the Gram
+    ("gear-fixed", gear_like, 200, 4, 12, False),
+    ("chirp-energy", chirp_long, 150, 2, 0.99, True),  # 151 x 2250
+    ("chirp-energy", chirp_long, 150, 4, 0.99, False),
+]
+
+
+@pytest.mark.parametrize("name,factory,delay,max_level,svd_rank,all_rows", ROW_SIDE_CASES)
+@pytest.mark.parametrize("exact", [False, True])
+def test_hankel_engine_row_side_matches_pydmd(gs, name, factory, delay, max_level, svd_rank, all_rows, exact):
+    """Issue 22: where d + 1 is small against a bin's columns the hankel
+    engine fits the bin from the row side (the thin SVD of the bin's
+    explicit data, as PyDMD does) instead of its L x L Gram. Where every
+    fitted bin is a row fit the algorithm is PyDMD's and the dense engine's,
+    so r_0 is held to their 1e-8 (test_mrdmd_matches_pydmd); where deeper
+    levels come from the Gram, to the hankel engine's 1e-6
+    (test_hankel_engine_matches_pydmd: the Gram's rounding). Slow-mode
+    counts must match at every level either way."""
+    y, X, ref = cached_pydmd(factory, delay, max_level, svd_rank, exact)
+    out = gs._core.time_delay_mrdmd(
+        y, delay, svd_rank=float(svd_rank), max_level=max_level, exact=exact, engine="hankel"
+    )
+    fits = [b[0]["fit"] for b in out["levels"]]
+    assert fits[0] == "rows", fits
+    assert all(f == "rows" for f in fits) == all_rows, fits
+    tol = 1e-8 if all_rows else 1e-6
+    assert rel_l2(out["residuals"][0], pydmd_residual0(ref, X)) < tol
+    for level in range(ref.max_level + 1):
+        assert len(out["levels"][level][0]["slow_eigs"]) == len(ref.dmd_tree[level, 0].eigs), level

@@ -10,6 +10,7 @@ pub mod detection;
 pub mod engines;
 pub mod evaluate;
 pub mod io;
+pub mod memory;
 pub mod pipeline;
 pub mod plot;
 pub mod progress;

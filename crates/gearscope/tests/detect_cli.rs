@@ -244,3 +244,90 @@ fn rounding_limited_fits_are_noted() {
         );
     }
 }
+
+/// `gearscope detect` with `env` set: (success, stderr).
+fn run_with_env(args: &[&str], env: &[(&str, &str)]) -> (bool, String) {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_gearscope"));
+    cmd.args(args).env_remove("GEARSCOPE_MEMORY_BUDGET");
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let out = cmd.output().expect("run gearscope");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_memory_budget_below_the_estimate_refuses_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    // 16001 rows × 4000 snapshots: a 128 MB Gram, ranks up to 2000
+    let big = write_csv(dir.path(), "big.csv", 20000, |k| {
+        format!("{:.17e}", (k as f64 * 0.05).sin())
+    });
+    let out = dir.path().join("out");
+    let line = fails(&[
+        "detect",
+        big.to_str().unwrap(),
+        "--delay",
+        "16000",
+        "--memory-budget",
+        "100M",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        line.starts_with("error: the mrDMD is estimated to need "),
+        "{line}"
+    );
+    assert!(
+        line.contains(
+            "more than the memory budget of 100.0 MiB (--memory-budget; the machine has "
+        ),
+        "{line}"
+    );
+    assert!(line.contains("lower the estimate with --"), "{line}");
+    assert!(line.contains("--svd-rank fixed:100 ("), "{line}");
+    assert!(line.contains("raise the budget with --memory-budget or GEARSCOPE_MEMORY_BUDGET"));
+    assert!(!out.exists(), "the output directory was created");
+    // the environment variable, and the flag over it
+    let input = write_signal(dir.path(), 1000, None);
+    let args = [
+        "detect",
+        input.to_str().unwrap(),
+        "--delay",
+        "700",
+        "--max-level",
+        "4",
+        "--no-figures",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let (ok, err) = run_with_env(&args, &[("GEARSCOPE_MEMORY_BUDGET", "1M")]);
+    assert!(
+        !ok && err.contains("(GEARSCOPE_MEMORY_BUDGET; the machine has "),
+        "{err}"
+    );
+    assert!(!out.exists(), "the output directory was created");
+    let mut generous = args.to_vec();
+    generous.extend(["--memory-budget", "64G"]);
+    let (ok, err) = run_with_env(&generous, &[("GEARSCOPE_MEMORY_BUDGET", "1M")]);
+    assert!(ok, "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    // 701 rows against 300 columns: the snapshot side (the Gram, maybe
+    // refined or refitted), never the row side
+    for level in summary["levels"].as_array().unwrap() {
+        let fit = level["bins"][0]["fit"].as_str().unwrap();
+        assert!(["gram", "refined", "explicit"].contains(&fit), "{fit}");
+    }
+    // a budget that is not a size
+    let mut bad = args.to_vec();
+    bad.extend(["--memory-budget", "lots"]);
+    let line = fails(&bad);
+    assert!(
+        line.contains("cannot read the memory size \"lots\""),
+        "{line}"
+    );
+}

@@ -103,10 +103,15 @@ pub enum Fit {
     /// The `hankel` engine from the bin's explicit data (QR, then the SVD of
     /// `R`), where the Gram does not resolve the answer.
     ExplicitData,
+    /// The `hankel` engine from the bin's explicit data and its thin SVD,
+    /// chosen before any Gram because the bin has few rows (`d + 1`) against
+    /// its columns and the row side is cheaper
+    /// ([`choose_side`](crate::hankel_engine::sides::choose_side)).
+    Rows,
 }
 
 impl Fit {
-    /// A short name (`svd`, `gram`, `krylov`, `refined`, `explicit`).
+    /// A short name (`svd`, `gram`, `krylov`, `refined`, `explicit`, `rows`).
     pub fn name(self) -> &'static str {
         match self {
             Fit::Svd => "svd",
@@ -114,6 +119,7 @@ impl Fit {
             Fit::Krylov => "krylov",
             Fit::Refined => "refined",
             Fit::ExplicitData => "explicit",
+            Fit::Rows => "rows",
         }
     }
 }

@@ -7,6 +7,7 @@
 //! - [`Dmd`]: one DMD ([`Rank`] rules, projected or exact modes).
 //! - [`Mrdmd`]: the multi-resolution DMD of a snapshot matrix.
 //! - [`hankel`]: the time-delay embedding of a scalar signal.
+//! - [`memory`]: a time-delay mrDMD's peak memory, estimated before it runs.
 //! - [`TimeDelayMrdmd`]: the engine interface used by the damage pipeline;
 //!   [`DenseEngine`] is the reference implementation.
 #![deny(missing_docs)]
@@ -16,6 +17,7 @@ pub mod engine;
 pub mod error;
 pub mod hankel;
 pub mod hankel_engine;
+pub mod memory;
 pub mod mrdmd;
 pub mod rank;
 
@@ -26,6 +28,7 @@ pub use engine::{
 pub use error::{Error, Result};
 pub use hankel::hankel;
 pub use hankel_engine::{HankelEngine, HankelMode, HankelOptions};
+pub use memory::{estimate_peak_memory, EngineKind, MemoryEstimate};
 pub use mrdmd::{Bin, Mrdmd, MrdmdOptions};
 pub use rank::Rank;
 

@@ -9,6 +9,7 @@
 //! have a noise floor, so their retained singular values sit far above
 //! `√ε σ_1`.
 
+use mrdmd::hankel_engine::sides::{choose_side, Side};
 use mrdmd::{
     c64, DenseEngine, Fit, HankelEngine, ModeKind, MrdmdOptions, Rank, Request, TimeDelayMrdmd,
 };
@@ -604,5 +605,115 @@ fn rounding_limited_fits_are_flagged_by_both_engines() {
                 assert_eq!(b.sigma_ratio, min.fold(f64::INFINITY, f64::min));
             }
         }
+    }
+}
+
+/// Seeded random tones: `k` sinusoids of random frequency, phase, damping
+/// and amplitude, a random offset, and noise of a random level.
+fn random_tones(n: usize, seed: u64) -> Vec<f64> {
+    let mut rng = Rng(seed);
+    let k = 2 + (rng.uniform() * 5.0) as usize;
+    let tones: Vec<(f64, f64, f64, f64)> = (0..k)
+        .map(|_| {
+            (
+                0.5 + rng.uniform(),
+                0.002 + 0.3 * rng.uniform(),
+                6.0 * rng.uniform(),
+                (rng.uniform() - 0.5) * 4.0 / n as f64,
+            )
+        })
+        .collect();
+    let offset = rng.uniform() - 0.5;
+    let noise = 10f64.powf(-1.0 - 2.0 * rng.uniform());
+    (0..n)
+        .map(|i| {
+            let t = i as f64;
+            tones
+                .iter()
+                .map(|&(a, w, p, g)| a * (g * t).exp() * (w * t + p).cos())
+                .sum::<f64>()
+                + offset
+                + noise * rng.normal()
+        })
+        .collect()
+}
+
+/// Bins with few rows (`d + 1`) against their columns are fitted from the
+/// row side (the thin SVD of their explicit data, issue 22): against the
+/// dense engine on random and gear-like signals, the three rank rules used
+/// most and both mode kinds, in shapes where every fitted bin is on the row
+/// side and where the deeper levels switch to the Gram. `compare` holds them
+/// to the issue's 1e-6; where every fit is a row fit (the dense engine's
+/// algorithm on the same data) `r_0` must agree to 1e-9.
+#[test]
+fn row_side_bins_match_dense() {
+    let ranks = [
+        Rank::OptimalHardThreshold,
+        Rank::Fixed(12),
+        Rank::Energy(0.99),
+    ];
+    let mut signals: Vec<(String, Vec<f64>)> = vec![
+        ("gear".into(), gear_like(4000, 51)),
+        ("chirp".into(), chirp(4000, 52)),
+    ];
+    for seed in 0..3 {
+        signals.push((format!("random {seed}"), random_tones(4000, 60 + seed)));
+    }
+    // (delay, max_level): 101 rows × 3900 columns, levels 0–3 (L ≥ 488) on
+    // the row side, 4–5 from the Gram; 401 × 3600 with level 0 only
+    // (L = 3600) on the row side, level 1 (L = 1800) too, 2–4 from the Gram
+    let shapes = [(100usize, 3usize), (100, 5), (400, 4)];
+    let mut row_fits = 0;
+    for (name, y) in &signals {
+        for &(delay, max_level) in &shapes {
+            for rank in ranks {
+                for modes in [ModeKind::Projected, ModeKind::Exact] {
+                    let opts = options(rank, modes, max_level);
+                    let what = format!("{name} n=4000 d={delay} {rank:?} {modes:?} L={max_level}");
+                    compare(y, delay, &opts, &Request::default(), &what);
+                    let h = HankelEngine::default()
+                        .decompose(y, delay, &opts, &Request::default())
+                        .unwrap();
+                    let fits: Vec<Fit> = h.levels.iter().map(|b| b[0].fit).collect();
+                    assert_eq!(fits[0], Fit::Rows, "{what}: {fits:?}");
+                    // the row side exactly where the cost rule puts it
+                    for (l, bins) in h.levels.iter().enumerate() {
+                        let side = choose_side(delay + 1, bins[0].len, modes);
+                        assert_eq!(
+                            bins[0].fit == Fit::Rows,
+                            side == Side::Rows,
+                            "{what}: level {l}"
+                        );
+                    }
+                    row_fits += fits.iter().filter(|&&f| f == Fit::Rows).count();
+                    if fits.iter().all(|&f| f == Fit::Rows) {
+                        let d = DenseEngine
+                            .decompose(y, delay, &opts, &Request::default())
+                            .unwrap();
+                        let e = rel_l2(h.residual(0).unwrap(), d.residual(0).unwrap());
+                        assert!(e < 1e-9, "{what}: r_0 differs by {e:.2e}");
+                    }
+                }
+            }
+        }
+    }
+    assert!(row_fits > 100, "{row_fits}");
+    // every bin, components and slow modes on a mixed shape
+    let request = Request {
+        snapshots: vec![0, 1234, 3899],
+        all_bins: true,
+        components: true,
+        modes: true,
+    };
+    for modes in [ModeKind::Projected, ModeKind::Exact] {
+        let opts = options(Rank::OptimalHardThreshold, modes, 5);
+        let y = gear_like(4000, 53);
+        compare(
+            &y,
+            100,
+            &opts,
+            &request,
+            &format!("gear all bins {modes:?}"),
+        );
     }
 }

@@ -91,6 +91,11 @@ pub struct DetectArgs {
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
+    /// Refuse the run when the mrDMD's estimated peak memory exceeds this
+    /// (bytes, or e.g. 2G, 512M; none: no limit; default
+    /// $GEARSCOPE_MEMORY_BUDGET, else the machine's available memory).
+    #[arg(long)]
+    pub memory_budget: Option<String>,
 }
 
 /// Runs `gearscope detect`.
@@ -181,6 +186,7 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
         dt: dt.unwrap_or(1.0),
         components: false,
     };
+    crate::memory::check_detect(n, &options, engine.name(), args.memory_budget.as_deref())?;
     io::ensure_out_dir(&args.out)?;
 
     progress.stage(format!(
@@ -419,7 +425,7 @@ fn summary_json(
                 "bins": bins.iter().map(|b| json!({
                     "index": b.index, "start": b.start, "len": b.len,
                     "rank": b.rank, "slow_modes": b.slow.len(),
-                    "sigma_ratio": b.sigma_ratio,
+                    "sigma_ratio": b.sigma_ratio, "fit": b.fit.name(),
                     "slow_eigenvalues": b.slow_eigenvalues().iter().map(|z| [z.re, z.im]).collect::<Vec<_>>(),
                 })).collect::<Vec<_>>(),
             })

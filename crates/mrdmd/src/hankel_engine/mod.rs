@@ -65,6 +65,7 @@ pub(crate) mod krylov;
 pub(crate) mod last_merge;
 pub(crate) mod mrrr;
 pub(crate) mod ops;
+pub mod sides;
 pub(crate) mod symeig;
 pub(crate) mod two_stage;
 
@@ -362,9 +363,10 @@ impl HouseholderQ {
 }
 
 /// A fit's modes' basis `B` in the coordinates of a QR factor of its data:
-/// the modes are `Q B W` (`B`: `min(m, L) × r`).
+/// the modes are `Q B W` (`B`: `min(m, L) × r`; `q` `None` when the factor
+/// is the data itself, `Q = I`: a bin with fewer rows than columns).
 struct RowSpace {
-    q: HouseholderQ,
+    q: Option<HouseholderQ>,
     basis: Mat<f64>,
 }
 
@@ -1137,7 +1139,7 @@ impl Solved {
         v: Mat<f64>,
         sigma: Vec<f64>,
         (eigenvalues, w, amps, basis): InFactor,
-        q: HouseholderQ,
+        q: Option<HouseholderQ>,
     ) -> Solved {
         Solved {
             v,
@@ -1369,15 +1371,19 @@ fn data_qr(mut full: Mat<f64>) -> (Mat<f64>, HouseholderQ) {
     (r, HouseholderQ { basis, coeff })
 }
 
-/// Steps 1–3 as the dense engine takes them, with SVD accuracy, for bins
-/// whose answer the Gram cannot resolve. The bin's data `D = H M_b`
-/// (`(d+1) × L`, by FFT products) is factored `D = Q R` (Householder,
-/// backward stable); then `X = Q R_x`, `Ȳ = Q R_y`, `x₀ = Q r₀` with `R_x`,
+/// Steps 1–3 as the dense engine takes them, with SVD accuracy: for bins
+/// whose answer the Gram cannot resolve, and for bins fitted from the row
+/// side ([`sides`]). The bin's data `D = H M_b` (`(d+1) × L`, the plain
+/// Hankel columns and the corrections' row-space images) is factored
+/// `D = Q R` (Householder, backward stable; a bin with no more rows than
+/// `X` has columns goes to [`solve_wide`] instead); then
+/// `X = Q R_x`, `Ȳ = Q R_y`, `x₀ = Q r₀` with `R_x`,
 /// `R_y` the first and last `L−1` columns of `R` and `r₀` its first, so
 /// with the thin SVD `R_x = U_R Σ Vᵀ` (the SVD of `X` is `(Q U_R) Σ Vᵀ`):
 /// `Ã = U_Rᵀ R_y V Σ⁻¹`, projected amplitudes from `Bᵀx₀ = U_Rᵀ r₀`
 /// (`BᵀB = I`), exact ones from `B = R_y V Σ⁻¹` (`BᵀB` and `Bᵀx₀` are
-/// invariant under `Q`). `2 (d+1) L²` flops for the QR, `8 (d+1) L` bytes.
+/// invariant under `Q`). `2 (d+1) L²` flops for the QR of a tall bin,
+/// `8 (d+1) L` bytes.
 fn solve_explicit(
     ops: &HankelOps,
     corr: &[Correction],
@@ -1387,7 +1393,11 @@ fn solve_explicit(
 ) -> Result<Solved> {
     let rows = ops.d + 1;
     let nx = data.len - 1;
-    let (r_full, q) = data_qr(data.explicit(ops, corr));
+    let full = data.explicit(ops, corr);
+    if rows <= nx {
+        return solve_wide(full, options, trace);
+    }
+    let (r_full, q) = data_qr(full);
     let rx = r_full.as_ref().subcols(0, nx);
     let ry = r_full.as_ref().subcols(1, nx);
     let svd = rx.thin_svd().map_err(|_| Error::NoConvergence("the SVD"))?;
@@ -1404,7 +1414,42 @@ fn solve_explicit(
     let x0 = r_full.as_ref().col(0);
     let dmd = dmd_in_factor(u, yv, &sigma, x0, options.dmd.modes, rows)?;
     trace.mark("Ã, its eigen-decomposition and the amplitudes");
-    Ok(Solved::with_svd_accuracy(v, sigma, dmd, q))
+    Ok(Solved::with_svd_accuracy(v, sigma, dmd, Some(q)))
+}
+
+/// [`solve_explicit`] for a bin's data `D` (`m × L`) with no more rows
+/// than `X` has columns (`m ≤ L − 1`), the row side's fit ([`sides`]): the
+/// Householder QR of `Xᵀ = Q₁ R₁` (`R₁` `m × m`, `2 (L−1) m²` flops) and
+/// the SVD `R₁ = U_R Σ W_Rᵀ` give the thin SVD `X = W_R Σ (Q₁ U_R)ᵀ` with
+/// SVD accuracy (LAPACK's route for a wide matrix), so `U = W_R`,
+/// `V = Q₁ [U_R; 0]`, of which only the retained `r` columns are formed.
+/// The modes are in row space already (`Q = I`): `Ã = Uᵀ (Ȳ V) Σ⁻¹` and the
+/// amplitudes as in [`dmd_in_factor`].
+fn solve_wide(full: Mat<f64>, options: &MrdmdOptions, trace: &Trace) -> Result<Solved> {
+    let (rows, len) = full.shape();
+    let nx = len - 1;
+    let xt = full.as_ref().subcols(0, nx).transpose().to_owned();
+    let (r1, q1) = data_qr(xt);
+    let svd = r1.thin_svd().map_err(|_| Error::NoConvergence("the SVD"))?;
+    let sigma_all: Vec<f64> = svd.S().column_vector().iter().copied().collect();
+    let r = retained_rank(&options.dmd.rank, &sigma_all, rows, nx);
+    let v = q1.apply(svd.U().subcols(0, r));
+    trace.mark("explicit data, QR of Xᵀ, SVD of R, V");
+    let sigma = sigma_all[..r].to_vec();
+    if r == 0 {
+        return Ok(Solved::without_modes(v, sigma, None));
+    }
+    let yv: Mat<f64> = full.as_ref().subcols(1, nx) * &v;
+    let dmd = dmd_in_factor(
+        svd.V().subcols(0, r),
+        yv,
+        &sigma,
+        full.as_ref().col(0),
+        options.dmd.modes,
+        rows,
+    )?;
+    trace.mark("Ã, its eigen-decomposition and the amplitudes");
+    Ok(Solved::with_svd_accuracy(v, sigma, dmd, None))
 }
 
 /// What [`dmd_in_factor`] gives: eigenvalues, `W`, amplitudes, and the
@@ -1496,7 +1541,7 @@ fn solve_in_subspace(
         options.dmd.modes,
         rows,
     )?;
-    Ok(Solved::with_svd_accuracy(v, sigma, dmd, q))
+    Ok(Solved::with_svd_accuracy(v, sigma, dmd, Some(q)))
 }
 
 /// The slow reconstruction of bin column `j`, `H M_b[:, c0..] V Σ⁻¹
@@ -1934,44 +1979,58 @@ fn fit_bin(
         solve_explicit(ops, corr, &data, options, &trace)
     };
     let mut slow_error = 0.0;
-    // the previous pass's Gram fit of this bin, when its data are unchanged
-    // (the same solution, so the same decisions from it)
-    let gram = match prior_gram {
-        Some(solved) => {
-            trace.mark("Gram fit of the previous pass");
-            Some(solved)
+    // a bin with few rows against its columns: the row side, with SVD
+    // accuracy, is cheaper than any Gram fit (`sides`)
+    let side = sides::choose_side(rows, len, options.dmd.modes);
+    let (solved, fit) = if side == sides::Side::Rows && prior_gram.is_none() {
+        if trace_on() {
+            eprintln!(
+                "mrdmd trace: level {level} bin {index}: row side ({rows} rows, {len} columns); explicit data and its SVD"
+            );
         }
-        None => solve_by_gram(
-            ops,
-            corr,
-            &data,
-            options,
-            (level, index),
-            (mode, beside),
-            &trace,
-        )?,
-    };
-    // a cancelled speculative fit ends here (as a bin without modes, which
-    // the caller discards)
-    let gram = if beside.cancelled() {
-        Some(Solved::without_modes(
-            Mat::zeros(nx, 0),
-            Vec::new(),
-            Some(0.0),
-        ))
+        (
+            solve_explicit(ops, corr, &data, options, &trace)?,
+            Fit::Rows,
+        )
     } else {
-        gram
-    };
-    let (solved, fit) = match gram {
-        None => (
-            explicit("the Gram's eigenvalues do not resolve the rank")?,
-            Fit::ExplicitData,
-        ),
-        Some(solved) => match solved.gram_error {
-            None => (solved, Fit::Krylov),
-            Some(delta) => {
-                let check = (delta, force > Force::No);
-                match gram_slow_error(ops, corr, &data, options, &solved, check) {
+        // the previous pass's Gram fit of this bin, when its data are unchanged
+        // (the same solution, so the same decisions from it)
+        let gram = match prior_gram {
+            Some(solved) => {
+                trace.mark("Gram fit of the previous pass");
+                Some(solved)
+            }
+            None => solve_by_gram(
+                ops,
+                corr,
+                &data,
+                options,
+                (level, index),
+                (mode, beside),
+                &trace,
+            )?,
+        };
+        // a cancelled speculative fit ends here (as a bin without modes, which
+        // the caller discards)
+        let gram = if beside.cancelled() {
+            Some(Solved::without_modes(
+                Mat::zeros(nx, 0),
+                Vec::new(),
+                Some(0.0),
+            ))
+        } else {
+            gram
+        };
+        match gram {
+            None => (
+                explicit("the Gram's eigenvalues do not resolve the rank")?,
+                Fit::ExplicitData,
+            ),
+            Some(solved) => match solved.gram_error {
+                None => (solved, Fit::Krylov),
+                Some(delta) => {
+                    let check = (delta, force > Force::No);
+                    match gram_slow_error(ops, corr, &data, options, &solved, check) {
                     SlowCheck::Resolved(e) => {
                         slow_error = e;
                         (solved, Fit::Gram)
@@ -2001,8 +2060,9 @@ fn fit_bin(
                         }
                     }
                 }
-            }
-        },
+                }
+            },
+        }
     };
     let Solved {
         v,
@@ -2059,7 +2119,10 @@ fn fit_bin(
     let in_row_space = |a: &Mat<f64>| -> Option<Mat<f64>> {
         let rs = row_space.as_ref()?;
         let b: Mat<f64> = &rs.basis * a;
-        Some(rs.q.apply(b.as_ref()))
+        Some(match &rs.q {
+            Some(q) => q.apply(b.as_ref()),
+            None => b,
+        })
     };
     let row_recon = if q == 0 {
         None
