@@ -90,6 +90,11 @@ pub struct ProtocolArgs {
     /// window length, i.e. not overlapping).
     #[arg(long)]
     pub hop: Option<usize>,
+    /// Refuse the run when the mrDMD's estimated peak memory exceeds this
+    /// (bytes, or e.g. 2G, 512M; none: no limit; default
+    /// $GEARSCOPE_MEMORY_BUDGET, else the machine's available memory).
+    #[arg(long)]
+    pub memory_budget: Option<String>,
 }
 
 /// A named protocol ([`ProtocolArgs::preset`]).

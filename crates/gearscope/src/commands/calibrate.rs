@@ -175,6 +175,26 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         }
     }
 
+    // the memory estimate of one window before any work (`--jobs` windows
+    // run at once, so the budget is shared among them)
+    if let Some((_, p, _)) = planned.first() {
+        let share = match crate::memory::budget(args.protocol.memory_budget.as_deref())? {
+            Some(b) if args.jobs > 1 => Some(format!("{}", (b / args.jobs as f64).floor())),
+            _ => args.protocol.memory_budget.clone(),
+        };
+        crate::memory::check_detect(p.window, &p.options, &p.engine, share.as_deref()).map_err(
+            |e| {
+                if args.jobs > 1 {
+                    e.context(format!(
+                        "with --jobs {} the budget is shared by {} windows",
+                        args.jobs, args.jobs
+                    ))
+                } else {
+                    e
+                }
+            },
+        )?;
+    }
     progress.stage_with_len(
         format!("mrDMD of {} healthy windows", planned.len()),
         planned.len() as u64,

@@ -93,6 +93,13 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
             protocol.window
         );
     }
+    // the memory estimate before any work (one window at a time)
+    crate::memory::check_detect(
+        protocol.window,
+        &protocol.options,
+        &protocol.engine,
+        args.protocol.memory_budget.as_deref(),
+    )?;
     io::ensure_out_dir(&args.out)?;
     let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
     let builtins = builtin_calibrations()?;
