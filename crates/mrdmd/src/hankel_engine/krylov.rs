@@ -258,7 +258,7 @@ fn lanczos_nodes(
         beta.push(b);
         qv = w * faer::Scale(1.0 / b);
     }
-    let t = super::symeig::dense_tridiagonal(&alpha, &beta);
+    let t = super::kernels::dense_tridiagonal(&alpha, &beta);
     let evd = t
         .self_adjoint_eigen(Side::Lower)
         .map_err(|_| Error::NoConvergence("the Lanczos tridiagonal eigen-decomposition"))?;

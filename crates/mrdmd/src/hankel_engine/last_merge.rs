@@ -461,7 +461,7 @@ mod tests {
     use faer::Side;
 
     fn faer_full(d: &[f64], e: &[f64]) -> Result<(Vec<f64>, Mat<f64>)> {
-        let t = super::super::symeig::dense_tridiagonal(d, e);
+        let t = super::super::kernels::dense_tridiagonal(d, e);
         let evd = t.self_adjoint_eigen(Side::Lower).unwrap();
         Ok((
             evd.S().column_vector().iter().copied().collect(),

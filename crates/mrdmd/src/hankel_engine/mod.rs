@@ -61,6 +61,7 @@
 //! next levels' first bins (half as many columns and fewer: a quarter of
 //! the Gram) are fitted beside it, one at a time ([`Speculation`]).
 
+pub(crate) mod kernels;
 pub(crate) mod krylov;
 pub(crate) mod last_merge;
 pub(crate) mod mrrr;

@@ -282,7 +282,7 @@ fn twisted_vector(rep: &Rep, e: Eig, pivmin: f64) -> Vec<f64> {
                 0.0
             };
         }
-        let nrm2: f64 = super::symeig::dot(&z, &z);
+        let nrm2: f64 = super::kernels::dot(&z, &z);
         let rqc = gmin / nrm2;
         let next = lam + rqc;
         // a singleton's neighbours are at least GAP_TOL·|λ| away
@@ -292,7 +292,7 @@ fn twisted_vector(rep: &Rep, e: Eig, pivmin: f64) -> Vec<f64> {
         }
         lam = next;
     }
-    let nrm = super::symeig::dot(&z, &z).sqrt();
+    let nrm = super::kernels::dot(&z, &z).sqrt();
     for v in z.iter_mut() {
         *v /= nrm;
     }
@@ -446,7 +446,7 @@ pub(crate) fn top_vectors(d: &[f64], e: &[f64], vals_desc: &[f64], r: usize) -> 
         return None;
     }
     let eps = f64::EPSILON;
-    let tnorm = super::symeig::tridiagonal_norm(d, e);
+    let tnorm = super::kernels::tridiagonal_norm(d, e);
     if tnorm == 0.0 {
         return None;
     }
@@ -513,12 +513,12 @@ pub(crate) fn top_vectors(d: &[f64], e: &[f64], vals_desc: &[f64], r: usize) -> 
     let res_tol = 1e3 * eps * tnorm;
     let lam: Vec<f64> = refined.iter().rev().map(|x| x.value + sigma).collect();
     let ok = wanted.par_iter().enumerate().all(|(k, (_, z))| {
-        let res = super::symeig::tridiagonal_residual(d, e, lam[k], z);
+        let res = super::kernels::tridiagonal_residual(d, e, lam[k], z);
         if !(res <= res_tol) {
             return false;
         }
         (k + 1..(k + 1 + CHECK_NEIGHBOURS).min(r))
-            .all(|j| super::symeig::dot(z, &wanted[j].1).abs() <= ORTH_TOL)
+            .all(|j| super::kernels::dot(z, &wanted[j].1).abs() <= ORTH_TOL)
     });
     if super::trace_on() {
         eprintln!("mrdmd trace: MRRR n {n} r {r} (+{} in the last cluster): eigenvalues {:.2} s, vectors {:.2} s, checks {:.2} s", lowest + 1 - r, (t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), t2.elapsed().as_secs_f64());
@@ -532,7 +532,7 @@ pub(crate) fn top_vectors(d: &[f64], e: &[f64], vals_desc: &[f64], r: usize) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hankel_engine::symeig::{
+    use crate::hankel_engine::kernels::{
         dense_tridiagonal, pwk_eigenvalues, tridiagonal_norm, tridiagonal_residual,
     };
 

@@ -39,7 +39,7 @@ use faer::linalg::qr::no_pivoting::factor::{qr_in_place, qr_in_place_scratch};
 use faer::prelude::{Reborrow, ReborrowMut};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
-use super::symeig::dot;
+use super::kernels::dot;
 use multiversion::multiversion;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -1488,7 +1488,7 @@ mod tests {
 
     /// `T` as a dense matrix.
     fn dense_t(ts: &TwoStage) -> Mat<f64> {
-        super::super::symeig::dense_tridiagonal(&ts.diag, &ts.off)
+        super::super::kernels::dense_tridiagonal(&ts.diag, &ts.off)
     }
 
     fn max_abs(m: &Mat<f64>) -> f64 {
@@ -1659,7 +1659,7 @@ mod tests {
             let eig = |band: &[f64]| {
                 let d: Vec<f64> = (0..n).map(|c| band[c * (ld - 1) + c]).collect();
                 let e: Vec<f64> = (0..n - 1).map(|c| band[c * (ld - 1) + c + 1]).collect();
-                let mut l = super::super::symeig::pwk_eigenvalues(&d, &e).expect("converges");
+                let mut l = super::super::kernels::pwk_eigenvalues(&d, &e).expect("converges");
                 l.sort_by(f64::total_cmp);
                 l
             };
