@@ -1,0 +1,245 @@
+//! The NumPy `.npy` reader: numeric 1-D and 2-D arrays of either byte order
+//! and memory order (the longer axis is time), and 1-D structured arrays
+//! with one named column per field (what [`write_npy_columns`](super::write_npy_columns)
+//! writes).
+//!
+//! What it may touch: memory only (the caller has read the file's bytes).
+
+use std::path::Path;
+
+use super::{Format, IoError, Table};
+
+/// Reads a NumPy `.npy` file: 1-D, 2-D (the longer axis is time) or a 1-D
+/// structured array, dtypes and orders as in the [module docs](super).
+pub(super) fn read_npy(path: &Path, bytes: &[u8]) -> Result<Table, IoError> {
+    use npyz::{DType, TypeChar};
+    let malformed = |reason: String| IoError::Malformed {
+        path: path.to_path_buf(),
+        format: Format::Npy,
+        reason,
+    };
+    let npy = npyz::NpyFile::new(bytes).map_err(|e| malformed(format!("bad header ({e})")))?;
+    let shape: Vec<u64> = npy.shape().to_vec();
+    let order = npy.order();
+    let ts = match npy.dtype() {
+        DType::Plain(ts) => ts,
+        DType::Record(fields) => return read_npy_records(path, npy, &fields),
+        other => {
+            return Err(malformed(format!(
+                "dtype {} is not supported; save a plain numeric array",
+                other.descr()
+            )))
+        }
+    };
+    let conv = |e: std::io::Error| malformed(format!("data could not be read ({e})"));
+    let flat: Vec<f64> = match (ts.type_char(), ts.size_field()) {
+        (TypeChar::Float, 8) => npy.into_vec::<f64>().map_err(conv)?,
+        (TypeChar::Float, 4) => npy
+            .into_vec::<f32>()
+            .map_err(conv)?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        (TypeChar::Int, 1) => npy
+            .into_vec::<i8>()
+            .map_err(conv)?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        (TypeChar::Int, 2) => npy
+            .into_vec::<i16>()
+            .map_err(conv)?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        (TypeChar::Int, 4) => npy
+            .into_vec::<i32>()
+            .map_err(conv)?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        (TypeChar::Int, 8) => npy
+            .into_vec::<i64>()
+            .map_err(conv)?
+            .into_iter()
+            .map(|v| v as f64)
+            .collect(),
+        (TypeChar::Uint, 1) => npy
+            .into_vec::<u8>()
+            .map_err(conv)?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        (TypeChar::Uint, 2) => npy
+            .into_vec::<u16>()
+            .map_err(conv)?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        (TypeChar::Uint, 4) => npy
+            .into_vec::<u32>()
+            .map_err(conv)?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        (TypeChar::Uint, 8) => npy
+            .into_vec::<u64>()
+            .map_err(conv)?
+            .into_iter()
+            .map(|v| v as f64)
+            .collect(),
+        _ => {
+            return Err(malformed(format!(
+                "dtype {ts} is not supported (use float64, float32 or an integer type)"
+            )))
+        }
+    };
+    // Squeeze axes of length 1.
+    let dims: Vec<usize> = shape
+        .iter()
+        .filter(|&&s| s != 1)
+        .map(|&s| s as usize)
+        .collect();
+    if shape.contains(&0) {
+        return Err(IoError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    let columns: Vec<Vec<f64>> = match dims.len() {
+        0 | 1 => vec![flat],
+        2 => {
+            let (r, c) = (dims[0], dims[1]);
+            // Element (i, j) of an r×c array.
+            let at = |i: usize, j: usize| match order {
+                npyz::Order::C => flat[i * c + j],
+                npyz::Order::Fortran => flat[i + j * r],
+            };
+            if r >= c {
+                // Time along axis 0: columns are axis-1 slices.
+                (0..c).map(|j| (0..r).map(|i| at(i, j)).collect()).collect()
+            } else {
+                (0..r).map(|i| (0..c).map(|j| at(i, j)).collect()).collect()
+            }
+        }
+        n => {
+            return Err(malformed(format!(
+                "it has {n} dimensions of length > 1 (shape {shape:?}); only 1-D and 2-D arrays are signals"
+            )))
+        }
+    };
+    let ncols = columns.len();
+    Ok(Table {
+        path: path.to_path_buf(),
+        format: Format::Npy,
+        names: (0..ncols).map(|i| i.to_string()).collect(),
+        has_header: false,
+        columns,
+        sample_rate: None,
+    })
+}
+
+/// Decodes one numeric NPY element (`f4 f8 i1 i2 i4 i8 u1 u2 u4 u8`) of either byte order.
+fn decode_npy_scalar(ts: &npyz::TypeStr, b: &[u8]) -> Option<f64> {
+    use npyz::{Endianness, TypeChar};
+    let mut buf = [0u8; 8];
+    let n = b.len();
+    if n > 8 {
+        return None;
+    }
+    buf[..n].copy_from_slice(b);
+    if ts.endianness() == Endianness::Big {
+        buf[..n].reverse();
+    }
+    // buf[..n] is now little-endian.
+    Some(match (ts.type_char(), n) {
+        (TypeChar::Float, 8) => f64::from_le_bytes(buf),
+        (TypeChar::Float, 4) => f64::from(f32::from_le_bytes([buf[0], buf[1], buf[2], buf[3]])),
+        (TypeChar::Int, 1) => f64::from(buf[0] as i8),
+        (TypeChar::Int, 2) => f64::from(i16::from_le_bytes([buf[0], buf[1]])),
+        (TypeChar::Int, 4) => f64::from(i32::from_le_bytes([buf[0], buf[1], buf[2], buf[3]])),
+        (TypeChar::Int, 8) => i64::from_le_bytes(buf) as f64,
+        (TypeChar::Uint, 1) => f64::from(buf[0]),
+        (TypeChar::Uint, 2) => f64::from(u16::from_le_bytes([buf[0], buf[1]])),
+        (TypeChar::Uint, 4) => f64::from(u32::from_le_bytes([buf[0], buf[1], buf[2], buf[3]])),
+        (TypeChar::Uint, 8) => u64::from_le_bytes(buf) as f64,
+        _ => return None,
+    })
+}
+
+/// A 1-D structured NPY array of numeric fields: one named column per field
+/// (what [`write_npy_columns`] writes, or `numpy.rec.fromarrays(..., names=...)`).
+fn read_npy_records(
+    path: &Path,
+    npy: npyz::NpyFile<&[u8]>,
+    fields: &[npyz::Field],
+) -> Result<Table, IoError> {
+    let malformed = |reason: String| IoError::Malformed {
+        path: path.to_path_buf(),
+        format: Format::Npy,
+        reason,
+    };
+    let shape = npy.shape().to_vec();
+    if shape.contains(&0) {
+        return Err(IoError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    if shape.iter().filter(|&&s| s != 1).count() > 1 {
+        return Err(malformed(format!(
+            "a structured array must be 1-D to be read as named columns, but its shape is {shape:?}"
+        )));
+    }
+    let n: usize = shape.iter().product::<u64>() as usize;
+    let mut layout = Vec::with_capacity(fields.len());
+    let mut offset = 0usize;
+    for f in fields {
+        let ok = match &f.dtype {
+            npyz::DType::Plain(ts) => {
+                let size = ts.size_field() as usize;
+                let numeric = matches!(
+                    (ts.type_char(), size),
+                    (npyz::TypeChar::Float, 4 | 8)
+                        | (npyz::TypeChar::Int | npyz::TypeChar::Uint, 1 | 2 | 4 | 8)
+                );
+                numeric.then(|| (ts.clone(), size))
+            }
+            _ => None,
+        };
+        let Some((ts, size)) = ok else {
+            return Err(malformed(format!(
+                "field \"{}\" has dtype {}, but every field must be a float or integer scalar",
+                f.name,
+                f.dtype.descr()
+            )));
+        };
+        layout.push((ts, offset, size));
+        offset += size;
+    }
+    let itemsize = offset;
+    let data = npy.into_inner();
+    if data.len() < n * itemsize {
+        return Err(malformed(format!(
+            "data could not be read ({} bytes for {n} records of {itemsize} bytes)",
+            data.len()
+        )));
+    }
+    let columns: Vec<Vec<f64>> = layout
+        .iter()
+        .map(|(ts, off, size)| {
+            (0..n)
+                .map(|i| {
+                    let s = i * itemsize + off;
+                    decode_npy_scalar(ts, &data[s..s + size]).unwrap_or(f64::NAN)
+                })
+                .collect()
+        })
+        .collect();
+    Ok(Table {
+        path: path.to_path_buf(),
+        format: Format::Npy,
+        names: fields.iter().map(|f| f.name.clone()).collect(),
+        has_header: true,
+        columns,
+        sample_rate: None,
+    })
+}
