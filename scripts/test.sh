@@ -6,7 +6,9 @@
 # 3. a Python virtual environment (.venv) with the pinned oracles
 #    (tests/oracle/requirements.txt: numpy, scipy, PyDMD, PyEMD, pytest);
 # 4. the Python extension, staged into target/python;
-# 5. the oracle tests: gearscope beside PyDMD, scipy and PyEMD.
+# 5. the oracle tests: gearscope beside PyDMD, scipy and PyEMD;
+# 6. the examples: crates/*/examples after the Rust tests, examples/python
+#    after the oracle tests.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -31,6 +33,11 @@ step "cargo test (release; the Python extension is built separately below)"
 cargo build --release -p gearscope --bins
 cargo test --release --workspace --exclude gearscope-py
 
+step "examples (each prints its number and asserts it)"
+cargo run --release --example damped_sinusoids -p mrdmd
+cargo run --release --example mrdmd_residual -p mrdmd
+cargo run --release --example detect_crack -p gearscope
+
 step "Python virtual environment with the pinned oracles"
 python=python3
 command -v "$python" >/dev/null || { echo "python3 is needed for the oracle tests" >&2; exit 1; }
@@ -51,3 +58,6 @@ CARGO_TARGET_DIR="$target" scripts/build_py.sh "$stage" >/dev/null
 step "oracle tests (PyDMD, scipy, PyEMD)"
 GEARSCOPE_BIN="$target/release/gearscope" PYTHONPATH="$stage" \
   .venv/bin/python -m pytest -q -p no:cacheprovider tests/oracle
+
+step "Python example (examples/python/detect.py)"
+PYTHONPATH="$stage" .venv/bin/python examples/python/detect.py
