@@ -43,8 +43,8 @@
 //! never a half-written file. On error the temporary file is removed.
 //!
 //! # Files
-//! [`columns`] (column selection), [`text`] (CSV and whitespace text),
-//! [`npy`], [`wav`], [`gzip`] (compressed inputs) and [`write`] (atomic
+//! `columns.rs` (column selection), `text.rs` (CSV and whitespace text),
+//! `npy.rs`, `wav.rs`, `gzip.rs` (compressed inputs) and `write.rs` (atomic
 //! writes, the NPY/CSV/JSON writers, the output directory). This file holds
 //! the types and [`read_signal`] / [`read_table`], which recognise the format
 //! and hand the bytes to its reader; every public item of the submodules is

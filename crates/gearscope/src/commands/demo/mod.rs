@@ -35,11 +35,11 @@
 //! same load by [`STANDS_OUT_RATIO`].
 //!
 //! # Files
-//! One file per part of the report it writes: [`config`] (the two
-//! configurations), [`criterion`] (the summary criterion and the crack marks),
-//! [`tiling`] (figure 1), [`signals`] (figures 4–8), [`baselines`] (FFT, TSA,
-//! EMD and figures 9–13), [`residuals`] (figures 14–17), [`counter`] (figure
-//! 18), [`modal`] (figures 19, 25, 26 and the per-level table) and [`summary`]
+//! One file per part of the report it writes: `config.rs` (the two
+//! configurations), `criterion.rs` (the summary criterion and the crack marks),
+//! `tiling.rs` (figure 1), `signals.rs` (figures 4–8), `baselines.rs` (FFT, TSA,
+//! EMD and figures 9–13), `residuals.rs` (figures 14–17), `counter.rs` (figure
+//! 18), `modal.rs` (figures 19, 25, 26 and the per-level table) and `summary.rs`
 //! (the summary and parameters tables). This file holds the command: it
 //! simulates, runs the baselines and the mrDMD fits, calls the sections in
 //! the report's order and writes `index.html` and `summary.json`.
