@@ -19,8 +19,10 @@ def index_of(preset):
     n = len(out["residual"])
     idx = gearscope._core.damage_index(out["amplitude"],
                                        angle_deg=sim["angle_deg"][:n], dt=0.015)
+    loc = idx["location_deg"]
+    where = "nowhere" if loc is None else f"{loc:.1f} deg"
     print(f"{preset}: damage index {idx['damage_index']:.1f}, "
-          f"{len(idx['events'])} events, located at {idx['location_deg']}")
+          f"{len(idx['events'])} events, located at {where}")
     return idx
 
 
