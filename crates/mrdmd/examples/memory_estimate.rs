@@ -39,7 +39,11 @@ fn main() {
         _ => EngineKind::Hankel(HankelMode::Exact),
     };
     match estimate_peak_memory(n, d, l, &rank, modes, engine) {
-        Ok(e) => println!("bound: {:.1} MB {e:?}", e.bytes / 1e6),
+        Ok(e) => println!(
+            "bound: {:.1} MB, with refits {:.1} MB {e:?}",
+            e.bytes / 1e6,
+            e.with_refits / 1e6
+        ),
         Err(e) => {
             eprintln!("{e}");
             std::process::exit(1)
@@ -49,7 +53,11 @@ fn main() {
         let ranks: Vec<usize> = list.split(',').map(num).collect();
         let at = |level: usize, _p: usize| ranks.get(level).copied().unwrap_or(0);
         match estimate_peak_memory_at_ranks(n, d, l, modes, engine, &at) {
-            Ok(e) => println!("at the given ranks: {:.1} MB {e:?}", e.bytes / 1e6),
+            Ok(e) => println!(
+                "at the given ranks: {:.1} MB, with refits {:.1} MB {e:?}",
+                e.bytes / 1e6,
+                e.with_refits / 1e6
+            ),
             Err(e) => eprintln!("{e}"),
         }
     }

@@ -14,7 +14,8 @@
 //!
 //! - **`hankel`, snapshot side** (the bin's `L × L` Gram,
 //!   [`sides`](crate::hankel_engine::sides)): during the eigensolver
-//!   `8 L² (+ 8 L² for exact modes) + 8 L r`; during `Ã`'s eigen-decomposition
+//!   `8 L² (+ 8 L² for exact modes) + 16 L r` (the eigenvectors and the
+//!   back-transformation's copy); during `Ã`'s eigen-decomposition
 //!   `8 L r + C_A r²`, and, from rank [`SPECULATE_RANK`], the next level's
 //!   first bin fitted beside it (`8 (L/2)² + 8 (L/2) r`).
 //! - **`hankel`, row side**: the bin's data and its thin SVD,
@@ -24,7 +25,16 @@
 //!   least-squares SVD `48 m r + C_A r²`, and the kept bins' modes
 //!   `16 m r` per level.
 //!
-//! plus [`BASE_BYTES`] and `64 n` (signal, FFT plans and buffers). `C_A`
+//! plus [`BASE_BYTES`] and `64 n` (signal, FFT plans and buffers). Where
+//! the Gram does not resolve a snapshot-side bin, the `hankel` engine refits
+//! it in the Gram's subspace (`16 m (2k+1) + 8 L k`, `k = min(r + 64, L−1)`)
+//! or from its explicit data (`8 (2 m L + 4 L²)` for `m ≥ L`); whether that
+//! happens depends on the signal (low noise, offsets), not the shape, so
+//! [`MemoryEstimate::bytes`] leaves it out and
+//! [`MemoryEstimate::with_refits`] takes in the refit the engine tries first
+//! (in the subspace where that pays, else explicit) at the bin where it is
+//! largest (measured on a medium case whose level 0 was refined:
+//! `docs/engine.md`). `C_A`
 //! ([`ATILDE_BYTES_PER_R2`]) covers `Ã`, its real Schur form and vectors, the
 //! complex eigenvectors `W`, their real form and the amplitudes' solve; it
 //! was calibrated on the paper-scale runs of the README (`r = 2244` and
@@ -36,6 +46,7 @@
 use crate::error::{Error, Result};
 use crate::hankel::embedding_shape;
 use crate::hankel_engine::sides::{choose_side, Side};
+use crate::hankel_engine::subspace_refit_pays;
 use crate::mrdmd::{array_split, effective_max_level};
 use crate::{HankelMode, ModeKind, Rank};
 
@@ -73,6 +84,9 @@ pub struct MemoryEstimate {
     pub rank: usize,
     /// The side that bin is fitted from (`None` for the dense engine).
     pub side: Option<Side>,
+    /// The peak if the `hankel` engine's accuracy fallbacks run on the
+    /// snapshot side's bins (module docs): at least [`bytes`](Self::bytes).
+    pub with_refits: f64,
 }
 
 /// The largest rank the rule can keep of `p` singular values.
@@ -130,7 +144,9 @@ pub fn estimate_peak_memory_at_ranks(
         len: widths[0],
         rank: 0,
         side: None,
+        with_refits: 0.0,
     };
+    let mut worst = 0.0f64;
     // the kept modes of earlier levels (dense engine)
     let mut kept = 0.0;
     for (level, &len) in widths.iter().enumerate() {
@@ -153,7 +169,7 @@ pub fn estimate_peak_memory_at_ranks(
                 ),
                 Side::Snapshots => {
                     let grams = if exact { 2.0 } else { 1.0 };
-                    let eig = grams * 8.0 * l * l + 8.0 * l * rf;
+                    let eig = grams * 8.0 * l * l + 16.0 * l * rf;
                     let beside = match widths.get(level + 1) {
                         Some(&next) if r >= SPECULATE_RANK => {
                             let h = next as f64;
@@ -163,6 +179,24 @@ pub fn estimate_peak_memory_at_ranks(
                         _ => 0.0,
                     };
                     let atilde = 8.0 * l * rf + ca * rf * rf + beside;
+                    // the refit in the Gram's subspace: Z = [XV, ȲV, x₀]
+                    // (m × (2k+1), k ≤ r + 64) and its Householder copy;
+                    // the explicit refit: the data, its reflectors, R and
+                    // the SVD of R_x
+                    let k = (r + 64).min(nx) as f64;
+                    let refine = 16.0 * m * (2.0 * k + 1.0) + 8.0 * l * k;
+                    let explicit = if rows > nx {
+                        8.0 * (2.0 * m * l + 4.0 * l * l)
+                    } else {
+                        8.0 * (2.0 * m * l + lx * pf + m * pf)
+                    };
+                    // the refit the engine takes first
+                    let refit = if subspace_refit_pays(len, r) {
+                        refine
+                    } else {
+                        explicit
+                    };
+                    worst = worst.max(refit);
                     (eig.max(atilde), Some(Side::Snapshots))
                 }
             },
@@ -174,9 +208,11 @@ pub fn estimate_peak_memory_at_ranks(
                 len,
                 rank: r,
                 side,
+                with_refits: 0.0,
             };
         }
     }
+    best.with_refits = best.bytes.max(worst) + base;
     best.bytes += base;
     Ok(best)
 }
@@ -212,6 +248,7 @@ mod tests {
             oht.bytes > 8.0 * 8201f64.powi(2) && oht.bytes < 5e9,
             "{oht:?}"
         );
+        assert!(oht.with_refits >= oht.bytes);
         let fixed = est(40201, 32000, 11, Rank::Fixed(20), h);
         assert!(fixed.bytes < oht.bytes);
         // the dense engine holds the 2 GB Hankel matrix twice

@@ -31,6 +31,12 @@
 //!   Only the bins the requested snapshots depend on are fitted (for `r_0`
 //!   the first bin of each level), unless [`Request::all_bins`].
 //!
+//! - **Two shapes** ([`sides`], issue 22). A bin with few rows against
+//!   its columns (`d + 1` below about `0.28 L`: the test-rig protocol's
+//!   `433 × 15000`) is fitted from the row side instead, the thin SVD of its
+//!   explicit data (`solve_wide`, [`Fit::Rows`]) with SVD accuracy, when
+//!   that costs fewer flops and bytes than the Gram ([`sides::choose_side`]).
+//!
 //! # Accuracy
 //! A Gram matrix squares the condition number: an eigenvalue `σ²` of
 //! `XᵀX` carries an absolute error of about `ε‖X‖²`, so `σ_i` has relative
@@ -1758,7 +1764,7 @@ fn gram_slow_error(
 /// Whether [`solve_in_subspace`] is worth trying before
 /// [`solve_explicit`] for a bin of `len` columns and rank `r`: its QR has
 /// `2r + 1` columns against `L` (and it needs no `L × L` SVD).
-fn subspace_refit_pays(len: usize, r: usize) -> bool {
+pub(crate) fn subspace_refit_pays(len: usize, r: usize) -> bool {
     len > 64 && 10 * (2 * r + 1) < 7 * len
 }
 
