@@ -698,6 +698,18 @@ fn row_side_bins_match_dense() {
         }
     }
     assert!(row_fits > 100, "{row_fits}");
+    // the fast mode takes the row side too (before any Krylov iteration)
+    let opts = options(Rank::Fixed(12), ModeKind::Projected, 3);
+    let y = gear_like(4000, 54);
+    let f = HankelEngine::new(mrdmd::HankelMode::Fast)
+        .decompose(&y, 100, &opts, &Request::default())
+        .unwrap();
+    let d = DenseEngine
+        .decompose(&y, 100, &opts, &Request::default())
+        .unwrap();
+    assert!(f.levels.iter().all(|b| b[0].fit == Fit::Rows));
+    let e = rel_l2(f.residual(0).unwrap(), d.residual(0).unwrap());
+    assert!(e < 1e-9, "fast mode: r_0 differs by {e:.2e}");
     // every bin, components and slow modes on a mixed shape
     let request = Request {
         snapshots: vec![0, 1234, 3899],
