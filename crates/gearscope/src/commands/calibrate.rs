@@ -134,7 +134,9 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     let mut progress = Progress::new();
     progress.stage(format!("reading {} recordings", paths.len()));
     let mut reused: Vec<Healthy> = Vec::new();
-    let mut planned: Vec<(io::Signal, Protocol, WindowSpec)> = Vec::new();
+    // each recording is read once; the plan refers to it by position
+    let mut recordings: Vec<(io::Signal, Protocol)> = Vec::new();
+    let mut planned: Vec<(usize, WindowSpec)> = Vec::new();
     let mut unanalysed_total = 0;
     for path in &paths {
         if path.extension().and_then(|e| e.to_str()) == Some("json") {
@@ -145,9 +147,8 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         let protocol = args.protocol.resolve(&signal, None)?;
         let (specs, rest) = recording::windows(signal.len(), protocol.window, protocol.hop);
         unanalysed_total += rest;
-        for spec in specs {
-            planned.push((signal.clone(), protocol.clone(), spec));
-        }
+        planned.extend(specs.into_iter().map(|spec| (recordings.len(), spec)));
+        recordings.push((signal, protocol));
     }
     let total = planned.len() + reused.len();
     let needed = minimum_healthy(args.far);
@@ -159,8 +160,8 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         );
     }
     // one configuration for all (checked before the mrDMD where it can be)
-    if let Some((first_signal, first, _)) = planned.first() {
-        for (signal, p, _) in &planned {
+    if let Some((first_signal, first)) = recordings.first() {
+        for (signal, p) in &recordings {
             if p.window != first.window || p.delay() != first.delay() {
                 bail!(
                     "{} and {} give different configurations (window {} vs {}, delay {} vs {}); give --window (and --delay) so that every recording is analysed alike",
@@ -177,7 +178,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
 
     // the memory estimate of one window before any work (`--jobs` windows
     // run at once, so the budget is shared among them)
-    if let Some((_, p, _)) = planned.first() {
+    if let Some((_, p)) = recordings.first() {
         let share = match crate::memory::budget(args.protocol.memory_budget.as_deref())? {
             Some(b) if args.jobs > 1 => Some(format!("{}", (b / args.jobs as f64).floor())),
             _ => args.protocol.memory_budget.clone(),
@@ -199,21 +200,21 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         format!("mrDMD of {} healthy windows", planned.len()),
         planned.len() as u64,
     );
-    let analyse =
-        |(signal, protocol, spec): &(io::Signal, Protocol, WindowSpec)| -> anyhow::Result<Healthy> {
-            let engine = engines::by_name(&protocol.engine)
-                .with_context(|| format!("unknown engine {:?}", protocol.engine))?;
-            let w = recording::analyse_window(signal, *spec, protocol, engine.as_ref())
-                .with_context(|| format!("{} window {}", signal.path.display(), spec.index))?;
-            progress.inc(1);
-            Ok(Healthy {
-                recording: signal.path.display().to_string(),
-                window: spec.index,
-                start: spec.start,
-                index: w.analysis.map(|a| a.indicator.damage_index),
-                configuration: w.configuration,
-            })
-        };
+    let analyse = |&(rec, spec): &(usize, WindowSpec)| -> anyhow::Result<Healthy> {
+        let (signal, protocol) = &recordings[rec];
+        let engine = engines::by_name(&protocol.engine)
+            .with_context(|| format!("unknown engine {:?}", protocol.engine))?;
+        let w = recording::analyse_window(signal, spec, protocol, engine.as_ref())
+            .with_context(|| format!("{} window {}", signal.path.display(), spec.index))?;
+        progress.inc(1);
+        Ok(Healthy {
+            recording: signal.path.display().to_string(),
+            window: spec.index,
+            start: spec.start,
+            index: w.analysis.map(|a| a.indicator.damage_index),
+            configuration: w.configuration,
+        })
+    };
     let computed: Vec<anyhow::Result<Healthy>> = if args.jobs > 1 {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(args.jobs)
