@@ -1,0 +1,344 @@
+//! One bin's fit, steps 1–4 of the module docs' DMD of a bin: which path
+//! ([`fit_bin`]: the row side, the Gram, a refit in the Gram's subspace or
+//! the explicit data, as the checks of [`acceptance`](super::acceptance)
+//! decide), what every path produces ([`Solved`]), and the rules they share:
+//! the rank ([`retained_rank`]), the modes' basis column
+//! ([`basis_column`]) and the slow modes ([`slow_indices`]).
+//!
+//! What it may touch: the signal and the corrections, read only; the
+//! [`FittedBin`] it returns is applied to the corrections by the level loop
+//! ([`passes`](super::passes)). The code was moved here unchanged from
+//! `mod.rs` (issue 26).
+
+use faer::{c64, Mat};
+
+use super::acceptance::{
+    confirm_in_gram_subspace, gram_slow_error, subspace_refit_pays, SlowCheck,
+};
+use super::explicit::{solve_explicit, HouseholderQ, InFactor, RowSpace};
+use super::gram::{BinData, Correction};
+use super::gram_fit::solve_by_gram;
+use super::ops::HankelOps;
+use super::outputs::FittedBin;
+use super::passes::Force;
+use super::sides;
+use super::speculation::Beside;
+use super::trace::{trace_on, Trace};
+use super::HankelMode;
+use crate::dmd::{eig_ln, eig_pow};
+use crate::engine::{BinSummary, Fit};
+use crate::error::Result;
+use crate::mrdmd::MrdmdOptions;
+use crate::{ModeKind, Rank};
+
+/// The unit vector `e_i` of length `n` as an `n × 1` matrix.
+pub(super) fn unit_column(n: usize, i: usize) -> Mat<f64> {
+    Mat::from_fn(n, 1, |k, _| if k == i { 1.0 } else { 0.0 })
+}
+
+/// The rank rule on the singular values, never retaining a zero one.
+pub(super) fn retained_rank(rule: &Rank, sigma: &[f64], rows: usize, cols: usize) -> usize {
+    let mut r = rule.select(sigma, rows, cols);
+    while r > 0 && !(sigma[r - 1] > 0.0) {
+        r -= 1;
+    }
+    r
+}
+
+/// What the first three steps of a bin fit produce: the retained right
+/// singular vectors `V` (`L−1 × r`) and singular values, the eigenvalues and
+/// unit eigenvectors `W` of `Ã`, and the amplitudes.
+pub(super) struct Solved {
+    pub(super) v: Mat<f64>,
+    pub(super) sigma: Vec<f64>,
+    pub(super) eigenvalues: Vec<c64>,
+    pub(super) w: Mat<c64>,
+    pub(super) amps: Vec<c64>,
+    /// From the Gram: the estimated absolute error of its eigenvalues.
+    pub(super) gram_error: Option<f64>,
+    /// From the Gram: its largest eigenvalue not retained, `λ_{r+1}` (`0`
+    /// when every one is).
+    pub(super) next_eigenvalue: f64,
+    /// From a QR of explicit data: the modes in row space.
+    pub(super) row_space: Option<RowSpace>,
+}
+
+impl Solved {
+    /// A fit from explicit data (no Gram error) factored `Q R`: `dmd` is
+    /// `(eigenvalues, W, amplitudes, B)` from `explicit::dmd_in_factor`.
+    pub(super) fn with_svd_accuracy(
+        v: Mat<f64>,
+        sigma: Vec<f64>,
+        (eigenvalues, w, amps, basis): InFactor,
+        q: Option<HouseholderQ>,
+    ) -> Solved {
+        Solved {
+            v,
+            sigma,
+            eigenvalues,
+            w,
+            amps,
+            gram_error: None,
+            next_eigenvalue: 0.0,
+            row_space: Some(RowSpace { q, basis }),
+        }
+    }
+
+    /// A fit that retains no mode (rank 0).
+    pub(super) fn without_modes(v: Mat<f64>, sigma: Vec<f64>, gram_error: Option<f64>) -> Solved {
+        Solved {
+            v,
+            sigma,
+            eigenvalues: Vec::new(),
+            w: Mat::zeros(0, 0),
+            amps: Vec::new(),
+            gram_error,
+            next_eigenvalue: 0.0,
+            row_space: None,
+        }
+    }
+}
+
+/// The first column of the bin's modes' basis `B` in the bin's data: `X`
+/// (projected modes) or `Ȳ` (exact modes).
+pub(super) fn basis_column(modes: ModeKind) -> usize {
+    match modes {
+        ModeKind::Projected => 0,
+        ModeKind::Exact => 1,
+    }
+}
+
+/// The slow modes: `|ln λ| < 2π max_cycles / L` (PyDMD's `mrDMD` rule).
+pub(super) fn slow_indices(eigenvalues: &[c64], max_cycles: f64, len: usize) -> Vec<usize> {
+    let rho = max_cycles / len as f64;
+    eigenvalues
+        .iter()
+        .enumerate()
+        .filter(|(_, &l)| eig_ln(l).norm() < rho * 2.0 * std::f64::consts::PI)
+        .map(|(k, _)| k)
+        .collect()
+}
+
+/// Fits the DMD of one bin: from its Gram ([`solve_by_gram`]), or from its
+/// explicit data where the Gram does not resolve the answer
+/// ([`solve_explicit`]).
+pub(super) fn fit_bin(
+    ops: &HankelOps,
+    corr: &[Correction],
+    options: &MrdmdOptions,
+    (level, index, s, len): (usize, usize, usize, usize),
+    want_modes: bool,
+    (mode, force): (HankelMode, Force),
+    prior_gram: Option<Solved>,
+    beside: Beside<'_>,
+) -> Result<FittedBin> {
+    let trace = Trace::start(level, index, len);
+    let data = BinData::new(corr, s, len);
+    let rows = ops.d + 1;
+    let nx = len - 1;
+    let explicit = |why: &str| {
+        if trace_on() {
+            eprintln!("mrdmd trace: level {level} bin {index}: {why}; explicit data, QR and SVD");
+        }
+        solve_explicit(ops, corr, &data, options, &trace)
+    };
+    let mut slow_error = 0.0;
+    // a bin with few rows against its columns: the row side, with SVD
+    // accuracy, is cheaper than any Gram fit (`sides`)
+    let side = sides::choose_side(rows, len, options.dmd.modes);
+    let (solved, fit) = if side == sides::Side::Rows && prior_gram.is_none() {
+        if trace_on() {
+            eprintln!(
+                "mrdmd trace: level {level} bin {index}: row side ({rows} rows, {len} columns); explicit data and its SVD"
+            );
+        }
+        (
+            solve_explicit(ops, corr, &data, options, &trace)?,
+            Fit::Rows,
+        )
+    } else {
+        // the previous pass's Gram fit of this bin, when its data are unchanged
+        // (the same solution, so the same decisions from it)
+        let gram = match prior_gram {
+            Some(solved) => {
+                trace.mark("Gram fit of the previous pass");
+                Some(solved)
+            }
+            None => solve_by_gram(
+                ops,
+                corr,
+                &data,
+                options,
+                (level, index),
+                (mode, beside),
+                &trace,
+            )?,
+        };
+        // a cancelled speculative fit ends here (as a bin without modes, which
+        // the caller discards)
+        let gram = if beside.cancelled() {
+            Some(Solved::without_modes(
+                Mat::zeros(nx, 0),
+                Vec::new(),
+                Some(0.0),
+            ))
+        } else {
+            gram
+        };
+        match gram {
+            None => (
+                explicit("the Gram's eigenvalues do not resolve the rank")?,
+                Fit::ExplicitData,
+            ),
+            Some(solved) => match solved.gram_error {
+                None => (solved, Fit::Krylov),
+                Some(delta) => {
+                    let check = (delta, force > Force::No);
+                    match gram_slow_error(ops, corr, &data, options, &solved, check) {
+                    SlowCheck::Resolved(e) => {
+                        slow_error = e;
+                        (solved, Fit::Gram)
+                    }
+                    SlowCheck::Boundary => (
+                        explicit("an eigenvalue of Ã is within the Gram's error of the slow-mode boundary")?,
+                        Fit::ExplicitData,
+                    ),
+                    SlowCheck::TooLarge
+                        if force == Force::Explicit
+                            || !subspace_refit_pays(len, solved.sigma.len()) =>
+                    {
+                        (
+                            explicit("the Gram does not resolve the slow modes")?,
+                            Fit::ExplicitData,
+                        )
+                    }
+                    SlowCheck::TooLarge => {
+                        let refined = confirm_in_gram_subspace(ops, corr, &data, options, &solved);
+                        trace.mark("refit in the Gram's subspace");
+                        match refined {
+                            Some(refit) => (refit, Fit::Refined),
+                            None => (
+                                explicit("the refit in the Gram's subspace does not confirm the slow modes")?,
+                                Fit::ExplicitData,
+                            ),
+                        }
+                    }
+                }
+                }
+            },
+        }
+    };
+    let Solved {
+        v,
+        sigma,
+        eigenvalues,
+        w,
+        amps,
+        row_space,
+        ..
+    } = &solved;
+    let r = sigma.len();
+    if r == 0 {
+        return Ok(FittedBin {
+            summary: BinSummary {
+                level,
+                index,
+                start: s,
+                len,
+                rank: 0,
+                eigenvalues: Vec::new(),
+                slow: Vec::new(),
+                slow_amplitudes: Vec::new(),
+                slow_modes: want_modes.then(|| Mat::zeros(rows, 0)),
+                fit,
+                sigma_ratio: 1.0,
+            },
+            recon: Mat::zeros(ops.ncols, 0),
+            slow_eigs: Vec::new(),
+            update: None,
+            slow_error: 0.0,
+            row_recon: None,
+            gram_fit: None,
+        });
+    }
+    let c0 = basis_column(options.dmd.modes);
+    let vs = Mat::from_fn(nx, r, |i, k| v[(i, k)] / sigma[k]);
+
+    // 4. slow modes
+    let slow = slow_indices(&eigenvalues, options.max_cycles, len);
+    let q = slow.len();
+    let slow_eigs: Vec<c64> = slow.iter().map(|&k| eigenvalues[k]).collect();
+    // F = V Σ⁻¹ [Re(W_s b_s), −Im(W_s b_s)],  T = [Re λ^j; Im λ^j]
+    let wd = Mat::<c64>::from_fn(r, q, |t, c| w[(t, slow[c])] * amps[slow[c]]);
+    let wd_split = Mat::from_fn(r, 2 * q, |t, c| {
+        if c < q {
+            wd[(t, c)].re
+        } else {
+            -wd[(t, c - q)].im
+        }
+    });
+    let f: Mat<f64> = &vs * &wd_split;
+    let recon = data.embed(corr, ops.ncols, c0, &f);
+    // the modes in row space, for fits with SVD accuracy
+    let in_row_space = |a: &Mat<f64>| -> Option<Mat<f64>> {
+        let rs = row_space.as_ref()?;
+        let b: Mat<f64> = &rs.basis * a;
+        Some(match &rs.q {
+            Some(q) => q.apply(b.as_ref()),
+            None => b,
+        })
+    };
+    let row_recon = if q == 0 {
+        None
+    } else {
+        in_row_space(&wd_split)
+    };
+    let update = (q > 0).then(|| {
+        let t = Mat::from_fn(2 * q, len, |c, j| {
+            let p = eig_pow(slow_eigs[c % q], j);
+            if c < q {
+                p.re
+            } else {
+                p.im
+            }
+        });
+        (f, t, s + c0)
+    });
+    let slow_modes = want_modes.then(|| {
+        let ws = Mat::from_fn(r, 2 * q, |t, c| {
+            if c < q {
+                w[(t, slow[c])].re
+            } else {
+                w[(t, slow[c - q])].im
+            }
+        });
+        let h = match in_row_space(&ws) {
+            Some(exact) => exact,
+            None => data.data_times(ops, corr, c0, &(&vs * &ws)),
+        };
+        Mat::from_fn(rows, q, |i, c| c64::new(h[(i, c)], h[(i, q + c)]))
+    });
+    trace.mark("slow modes and reconstruction");
+    trace.finish(r);
+    Ok(FittedBin {
+        summary: BinSummary {
+            level,
+            index,
+            start: s,
+            len,
+            rank: r,
+            eigenvalues: eigenvalues.clone(),
+            slow_amplitudes: slow.iter().map(|&k| amps[k]).collect(),
+            slow,
+            slow_modes,
+            fit,
+            sigma_ratio: crate::engine::sigma_ratio(sigma),
+        },
+        recon,
+        slow_eigs,
+        update,
+        slow_error,
+        row_recon,
+        gram_fit: (fit == Fit::Gram && slow_error > 0.0).then_some(solved),
+    })
+}
