@@ -320,7 +320,10 @@ fn a_memory_budget_below_the_estimate_refuses_before_any_work() {
     // refined or refitted), never the row side
     for level in summary["levels"].as_array().unwrap() {
         let fit = level["bins"][0]["fit"].as_str().unwrap();
-        assert!(["gram", "refined", "explicit"].contains(&fit), "{fit}");
+        assert!(
+            ["gram", "deflated", "refined", "explicit"].contains(&fit),
+            "{fit}"
+        );
     }
     // a budget that is not a size
     let mut bad = args.to_vec();

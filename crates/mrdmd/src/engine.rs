@@ -96,6 +96,11 @@ pub enum Fit {
     Gram,
     /// The `hankel` engine's fast mode: block Krylov on the Gram operator.
     Krylov,
+    /// The `hankel` engine from the bin's Gram and, below its strongest
+    /// directions, the deflated Gram `P XᵀX P` from FFT products, where the
+    /// Gram alone does not resolve the rank
+    /// (`crates/mrdmd/src/hankel_engine/refine.rs`).
+    Deflated,
     /// The `hankel` engine's Gram fit refined by Rayleigh–Ritz on the
     /// explicit data in the Gram's subspace, where the Gram's own error
     /// estimate is too large and the refit confirms the slow modes.
@@ -111,12 +116,13 @@ pub enum Fit {
 }
 
 impl Fit {
-    /// A short name (`svd`, `gram`, `krylov`, `refined`, `explicit`, `rows`).
+    /// A short name (`svd`, `gram`, `krylov`, `deflated`, `refined`, `explicit`, `rows`).
     pub fn name(self) -> &'static str {
         match self {
             Fit::Svd => "svd",
             Fit::Gram => "gram",
             Fit::Krylov => "krylov",
+            Fit::Deflated => "deflated",
             Fit::Refined => "refined",
             Fit::ExplicitData => "explicit",
             Fit::Rows => "rows",

@@ -729,3 +729,59 @@ fn row_side_bins_match_dense() {
         );
     }
 }
+
+/// Where the Gram's eigenvalues do not resolve the optimal hard threshold
+/// (strong tones over a faint, wide noise floor: the median singular value
+/// lies within the Gram's error `δ` of many others), the hankel engine
+/// decides the rank from the deflated Gram (`refine.rs`) instead of the
+/// explicit data, and still matches the dense engine (cases where the
+/// dense engine itself moves by more than `10⁻⁷` under `10⁻¹⁵` relative
+/// perturbations of the input are not compared, as in
+/// `low_noise_signals_match_dense`).
+#[test]
+fn deflated_gram_fits_match_dense() {
+    let mut deflated = 0;
+    let mut compared = 0;
+    for (n, d, noise, offset, seed) in [
+        (3000, 2000, 1e-7, 0.0, 3),
+        (3000, 2000, 1e-7, 0.0, 13),
+        (3000, 2000, 1e-7, 1.0, 23),
+    ] {
+        let y = tones_on_offset(n, (0.0221, 0.0569), (offset, 0.0), noise, seed);
+        for modes in [ModeKind::Projected, ModeKind::Exact] {
+            let opts = options(Rank::OptimalHardThreshold, modes, 4);
+            let what = format!("two tones n={n} d={d} noise {noise:.0e} offset {offset} {modes:?}");
+            let a = DenseEngine
+                .decompose(&y, d, &opts, &Request::default())
+                .unwrap();
+            let nudged: Vec<f64> = y
+                .iter()
+                .enumerate()
+                .map(|(i, v)| v * (1.0 + 1e-15 * (((i * 7919) % 13) as f64 - 6.0) / 6.0))
+                .collect();
+            let b = DenseEngine
+                .decompose(&nudged, d, &opts, &Request::default())
+                .unwrap();
+            let sensitivity = rel_l2(b.residual(0).unwrap(), a.residual(0).unwrap());
+            if sensitivity > 1e-7 {
+                eprintln!("{what}: not compared (dense self-sensitivity {sensitivity:.1e})");
+                continue;
+            }
+            let h = HankelEngine::default()
+                .decompose(&y, d, &opts, &Request::default())
+                .unwrap();
+            let fits: Vec<&str> = h.levels.iter().flatten().map(|b| b.fit.name()).collect();
+            eprintln!("{what}: fits {fits:?}");
+            deflated += fits.iter().filter(|f| **f == "deflated").count();
+            compare(&y, d, &opts, &Request::default(), &what);
+            compared += 1;
+        }
+    }
+    // 2 of the 6 on the project machine: the others are too sensitive to
+    // their own rounding to be compared at all
+    assert!(compared >= 2, "only {compared} well-conditioned cases");
+    assert!(
+        deflated >= 4,
+        "only {deflated} bins fitted from the deflated Gram"
+    );
+}

@@ -49,7 +49,7 @@ fn slow_reconstruction(
 /// Factor of `ε √L ‖G‖` in the estimated absolute error of a bin Gram's
 /// eigenvalues (backward-stable reduction of an `L × L` matrix; the
 /// lagged-product Gram's own rounding is smaller).
-const GRAM_ERROR_FACTOR: f64 = 4.0;
+pub(super) const GRAM_ERROR_FACTOR: f64 = 4.0;
 
 /// Estimated absolute error of the eigenvalues of a bin's Gram whose largest
 /// eigenvalue is `lambda1`: `c ε √L (λ₁ + removed)`, with `removed` the
@@ -172,11 +172,17 @@ pub(super) fn gram_slow_error(
     // first-order error of eigenvalue k: |w_kᴴ δÃ w_k| with
     // |δÃ_lm| ≤ δ/(σ_l σ_m), at most δ (Σ_l |w_lk|/σ_l)² (the typical
     // δ ‖Σ⁻¹ w_k‖² let low-noise mismatches through)
-    let weight = |k: usize| {
-        let s: f64 = (0..r)
-            .map(|l| solved.w[(l, k)].norm() / solved.sigma[l])
-            .sum();
-        delta * s * s
+    let weight = |k: usize| match &solved.deflation {
+        None => {
+            let s: f64 = (0..r)
+                .map(|l| solved.w[(l, k)].norm() / solved.sigma[l])
+                .sum();
+            delta * s * s
+        }
+        Some(model) => {
+            let a: Vec<f64> = (0..r).map(|l| solved.w[(l, k)].norm()).collect();
+            model.bilinear(&a, &a, &solved.sigma)
+        }
     };
     let edge = 2.0 * std::f64::consts::PI * options.max_cycles / data.len as f64;
     if (0..solved.eigenvalues.len()).any(|k| {
@@ -196,6 +202,17 @@ pub(super) fn gram_slow_error(
     let (z, c) = left_eigenvectors_and_coefficients(solved, &slow);
     let mut rel = 0.0f64;
     for (col, &k) in slow.iter().enumerate() {
+        if let Some(model) = &solved.deflation {
+            let za: Vec<f64> = (0..r).map(|l| z[(l, col)].norm()).collect();
+            let wa: Vec<f64> = (0..r).map(|l| solved.w[(l, k)].norm()).collect();
+            let ca: Vec<f64> = (0..r).map(|l| c[l].norm()).collect();
+            let bk = solved.amps[k].norm().max(f64::MIN_POSITIVE);
+            let e = model
+                .bilinear(&za, &wa, &solved.sigma)
+                .max(model.diagonal_and_mixed(&za, &ca, &solved.sigma) / bk);
+            rel = rel.max(if e.is_finite() { e } else { f64::INFINITY });
+            continue;
+        }
         let (mut zs, mut ws, mut amp) = (0.0, 0.0, 0.0);
         for l in 0..r {
             let s = solved.sigma[l];

@@ -61,6 +61,10 @@ pub(super) struct Solved {
     pub(super) next_eigenvalue: f64,
     /// From a QR of explicit data: the modes in row space.
     pub(super) row_space: Option<RowSpace>,
+    /// From the deflated Gram ([`super::refine`]): the error model of its
+    /// parts (the Gram's `δ` in `gram_error` then bounds its leading
+    /// directions only).
+    pub(super) deflation: Option<super::refine::Deflation>,
 }
 
 impl Solved {
@@ -81,6 +85,7 @@ impl Solved {
             gram_error: None,
             next_eigenvalue: 0.0,
             row_space: Some(RowSpace { q, basis }),
+            deflation: None,
         }
     }
 
@@ -95,6 +100,7 @@ impl Solved {
             gram_error,
             next_eigenvalue: 0.0,
             row_space: None,
+            deflation: None,
         }
     }
 }
@@ -197,7 +203,12 @@ pub(super) fn fit_bin(
                     match gram_slow_error(ops, corr, &data, options, &solved, check) {
                     SlowCheck::Resolved(e) => {
                         slow_error = e;
-                        (solved, Fit::Gram)
+                        let fit = if solved.deflation.is_some() {
+                            Fit::Deflated
+                        } else {
+                            Fit::Gram
+                        };
+                        (solved, fit)
                     }
                     SlowCheck::Boundary => (
                         explicit("an eigenvalue of Ã is within the Gram's error of the slow-mode boundary")?,
@@ -205,6 +216,7 @@ pub(super) fn fit_bin(
                     ),
                     SlowCheck::TooLarge
                         if force == Force::Explicit
+                            || solved.deflation.is_some()
                             || !subspace_refit_pays(len, solved.sigma.len()) =>
                     {
                         (
@@ -339,6 +351,6 @@ pub(super) fn fit_bin(
         update,
         slow_error,
         row_recon,
-        gram_fit: (fit == Fit::Gram && slow_error > 0.0).then_some(solved),
+        gram_fit: (matches!(fit, Fit::Gram | Fit::Deflated) && slow_error > 0.0).then_some(solved),
     })
 }

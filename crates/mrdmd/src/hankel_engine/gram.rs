@@ -238,6 +238,22 @@ impl BinData {
         2.0 * rr * q + q * q * ete + fft * energy * e * (2.0 * q + e * q * q)
     }
 
+    /// The size of the bin's data in its FFT products, `‖y‖ (1 + ‖E‖ ‖Q_b‖)`
+    /// (Frobenius norms of the overlapping corrections): the products'
+    /// rounding is relative to it ([`super::refine`]).
+    pub(super) fn fft_scale(&self, ops: &HankelOps, corr: &[Correction]) -> f64 {
+        let y = ops.signal();
+        let ynorm = y.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let qn = self.qb.norm_l2();
+        let en: f64 = self
+            .rel
+            .iter()
+            .map(|&c| corr[c].e.norm_l2().powi(2))
+            .sum::<f64>()
+            .sqrt();
+        ynorm * (1.0 + en * qn)
+    }
+
     /// The bin's Gram `M_bᵀ HᵀH M_b` (`len × len`).
     pub(super) fn gram(&self, ops: &HankelOps) -> Mat<f64> {
         let mut g = ops.gram_block(self.s, self.len);

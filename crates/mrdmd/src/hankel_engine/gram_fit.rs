@@ -215,6 +215,7 @@ pub(super) fn solve_by_gram(
     // the Gram's eigenvalue error, when the exact path ran
     let mut resolution: Option<f64> = None;
     let mut next_eigenvalue = 0.0;
+    let mut deflation: Option<super::refine::Deflation> = None;
     let (r, sigma, v) = match fast {
         Some(t) => t,
         None => {
@@ -223,6 +224,9 @@ pub(super) fn solve_by_gram(
             trace.mark("Gram");
             let mut chosen = 0usize;
             let mut resolved = true;
+            // where the Gram does not resolve the rank: the leading
+            // eigenvectors to deflate (`refine`), on the snapshot side
+            let mut deflate: Option<usize> = None;
             let (vals, v) = symeig::top_eigen(g, nx, |vals| {
                 if beside.cancelled() {
                     return 0;
@@ -237,14 +241,49 @@ pub(super) fn solve_by_gram(
                 if resolved {
                     chosen
                 } else {
-                    0
+                    if n_sigma == nx {
+                        let t_max =
+                            super::refine::max_squared_threshold(&rank_rule, vals, delta, rows, nx);
+                        deflate = super::refine::split(vals, delta, t_max);
+                    }
+                    // a fit beside another that needs the deflated Gram (a
+                    // second L × L eigen-decomposition) is abandoned and
+                    // made in the level loop: what it computes must not
+                    // depend on what runs beside it
+                    if let (Some(_), Beside::Speculative(flag)) = (deflate, beside) {
+                        flag.store(true, Ordering::Relaxed);
+                        deflate = None;
+                    }
+                    deflate.unwrap_or(0)
                 }
             })?;
             if !resolved {
-                return Ok(None);
+                let (Some(_), Some(delta)) = (deflate, resolution) else {
+                    return Ok(None);
+                };
+                trace.mark("Gram, its leading eigenvectors");
+                match super::refine::refine_rank(
+                    ops,
+                    corr,
+                    data,
+                    &rank_rule,
+                    &vals[..n_sigma],
+                    delta,
+                    v,
+                    (rows, (level, index)),
+                )? {
+                    None => return Ok(None),
+                    Some((r, sigma, v, next, model)) => {
+                        next_eigenvalue = next;
+                        deflation = Some(model);
+                        trace.mark("deflated Gram, its eigen-decomposition");
+                        (r, sigma, v)
+                    }
+                }
+            } else {
+                let sigma: Vec<f64> = vals[..chosen].iter().map(|&l| l.max(0.0).sqrt()).collect();
+                (chosen, sigma, v)
             }
-            let sigma: Vec<f64> = vals[..chosen].iter().map(|&l| l.max(0.0).sqrt()).collect();
-            (chosen, sigma, v)
         }
     };
     trace.mark("rank rule and top eigenvectors");
@@ -255,7 +294,9 @@ pub(super) fn solve_by_gram(
         // a discarded speculative fit: stop here
         return Ok(Some(Solved::without_modes(v, Vec::new(), resolution)));
     }
-    let use_operator = mode == HankelMode::Fast && nx > FAST_MIN_COLUMNS;
+    // the deflated Gram's directions are not eigenvectors of the Gram: its
+    // products go through the FFTs (`refine`), never through `G`
+    let use_operator = (mode == HankelMode::Fast && nx > FAST_MIN_COLUMNS) || deflation.is_some();
 
     // 2. Ã = Σ⁻¹ Vᵀ XᵀȲ V Σ⁻¹ (projected modes: `atilde_by_shift`, one FFT
     //    column). Exact modes need `ȲᵀȲ V` too: the Gram again (the
@@ -330,6 +371,7 @@ pub(super) fn solve_by_gram(
         gram_error: resolution,
         next_eigenvalue,
         row_space: None,
+        deflation,
     }))
 }
 

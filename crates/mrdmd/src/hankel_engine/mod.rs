@@ -46,7 +46,9 @@
 //! `O(√ε σ_1)`). Level-`l` Grams are differences `G_H − …`: their absolute
 //! error is `ε‖H‖²`. Each bin therefore checks what its answer depends on
 //! against the estimated eigenvalue error `δ` (`gram_eigenvalue_error`):
-//! the rank (`rank_is_resolved`), the slow-mode boundary and the slow
+//! the rank (`rank_is_resolved`; where it is unresolved, the rank is
+//! decided on the deflated Gram below the Gram's leading directions,
+//! [`refine`]), the slow-mode boundary and the slow
 //! reconstruction (`gram_slow_error`); where the Gram does not resolve
 //! the slow reconstruction, it is first refitted by Rayleigh–Ritz on the
 //! explicit data in the Gram's own subspace (`solve_in_subspace`,
@@ -91,6 +93,9 @@
 //!   (`FittedBin`);
 //! - [`passes`]: the level loop, the residuals and the later passes
 //!   (`decompose_in_passes`, `refits_needed`, `PassSettings`);
+//! - [`refine`]: the deflated Gram `P XᵀX P` below the Gram's leading
+//!   directions, where the Gram alone does not resolve the rank
+//!   (`refine_rank`, `Deflation`);
 //! - [`trace`]: `MRDMD_TRACE` (`Trace`, `trace_on`);
 //! - below them: products and Gram blocks of `H` ([`ops`]), the two sides
 //!   ([`sides`]), the eigensolvers ([`symeig`], [`two_stage`], [`mrrr`],
@@ -114,6 +119,7 @@ mod gram;
 mod gram_fit;
 mod outputs;
 mod passes;
+mod refine;
 mod speculation;
 mod trace;
 
