@@ -187,6 +187,10 @@ pub fn run(args: BaselineArgs) -> anyhow::Result<()> {
     }
     let dt = time_step(&args, &sig)?;
     io::ensure_out_dir(&args.out)?;
+    let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
+    // summary.json is written last: removing the previous one first means a
+    // summary.json in the directory always describes the files beside it
+    io::remove_previous(&args.out.join("summary.json"))?;
     let mut summary = json!({
         "method": format!("{:?}", args.method).to_lowercase(),
         "input": sig.path.display().to_string(),

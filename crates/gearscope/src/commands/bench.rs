@@ -133,7 +133,7 @@ fn cpu_seconds() -> Option<f64> {
 
 fn write_f64(path: &PathBuf, v: &[f64]) -> anyhow::Result<()> {
     let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
-    std::fs::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    Ok(crate::io::write_atomic(path, &bytes)?)
 }
 
 fn read_f64(path: &PathBuf) -> anyhow::Result<Vec<f64>> {

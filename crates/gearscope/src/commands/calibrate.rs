@@ -126,6 +126,9 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
             args.out.display()
         );
     }
+    // before any work: the calibration file's directory exists and no other
+    // run is writing the same file
+    let _lock = crate::out_lock::OutLock::acquire_file(&args.out)?;
     let paths = expand_inputs(&args.inputs)?;
     let preset = args.protocol.preset()?;
     let column = args.protocol.column_sel(preset.as_ref());

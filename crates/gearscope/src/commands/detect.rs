@@ -150,6 +150,9 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
     let (overall, needed) = recording::recording_verdict(&assessments, &choices[0]);
 
     progress.stage("writing outputs");
+    // summary.json is written last: removing the previous one before the
+    // first new file means a summary.json always describes the files beside it
+    io::remove_previous(&args.out.join("summary.json"))?;
     let mut window_json = Vec::with_capacity(m);
     for (w, a) in results.iter().zip(&assessments) {
         let dir = if m == 1 {

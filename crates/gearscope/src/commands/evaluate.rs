@@ -270,6 +270,9 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
 
 fn write_outputs(args: &EvaluateArgs, ev: &Evaluation, outcomes: &[Outcome]) -> anyhow::Result<()> {
     let out = &args.out;
+    // evaluation.json is written last: removing the previous one first means
+    // an evaluation.json always describes the files beside it
+    io::remove_previous(&out.join("evaluation.json"))?;
     // indices.csv
     let mut csv = String::from(
         "excitation,wind,severity,seed,role,method,damage_index,location_deg,events,seconds\n",

@@ -98,6 +98,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         Some("npy") => OutKind::Npy,
         _ => bail!("the output file {} must end in .csv or .npy", out.display()),
     };
+    let _lock = crate::out_lock::OutLock::acquire_file(&out)?;
     let scenario = build_scenario(&args)?;
     let result = scenario.run()?;
     let s = &result.signal;

@@ -37,19 +37,21 @@
 //!
 //! # Atomic writes
 //!
-//! Every writer writes a temporary file in the destination directory
-//! (`.<name>.tmp-<pid>-<n>`), flushes and syncs it, and renames it over the
-//! destination, so a reader sees either the old file or the complete new one,
-//! never a half-written file. On error the temporary file is removed.
+//! Every writer goes through [`atomic`]: a temporary file in the destination
+//! directory (`.<name>.<random>.gearscope-tmp`), flushed, synced and renamed
+//! over the destination, so a reader sees either the old file or the complete
+//! new one, never a half-written file. On error the temporary file is removed.
 //!
 //! # Files
 //! `columns.rs` (column selection), `text.rs` (CSV and whitespace text),
-//! `npy.rs`, `wav.rs`, `gzip.rs` (compressed inputs) and `write.rs` (atomic
-//! writes, the NPY/CSV/JSON writers, the output directory). This file holds
+//! `npy.rs`, `wav.rs`, `gzip.rs` (compressed inputs), `atomic.rs` (the one
+//! function that creates output files) and `write.rs` (the NPY/CSV/JSON
+//! writers, the output directory). This file holds
 //! the types and [`read_signal`] / [`read_table`], which recognise the format
 //! and hand the bytes to its reader; every public item of the submodules is
 //! re-exported here, so `crate::io::X` paths are unchanged.
 
+pub mod atomic;
 mod columns;
 mod gzip;
 mod npy;
@@ -61,11 +63,12 @@ use std::fmt;
 use std::fs;
 use std::path::{Path, PathBuf};
 
+pub use atomic::{write_atomic, write_atomic_with};
 pub use columns::ColumnSel;
 pub use gzip::MAX_DECOMPRESSED_BYTES;
 pub use write::{
-    ensure_out_dir, write_atomic, write_atomic_with, write_csv, write_json, write_npy_1d,
-    write_npy_2d, write_npy_columns,
+    ensure_out_dir, remove_previous, write_csv, write_json, write_npy_1d, write_npy_2d,
+    write_npy_columns,
 };
 
 /// The error of every fallible function of this crate's I/O and figure code.

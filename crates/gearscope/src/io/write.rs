@@ -1,78 +1,16 @@
-//! The writers ("Atomic writes" in the [module docs](super)): every file is
-//! written to a temporary file in its directory, synced and renamed over the
-//! destination, so a reader never sees half a file; NPY (1-D, 2-D and
-//! structured columns), CSV and JSON on top; and the output directory.
+//! The writers: NPY (1-D, 2-D and structured columns), CSV and JSON, each
+//! written atomically through [`super::atomic`] ("Atomic writes" in the
+//! [module docs](super)); and the output directory.
 //!
 //! What it may touch: the destination files and their temporary siblings
-//! `.<name>.tmp-<pid>-<n>`, and the output directory it creates.
+//! (named by [`super::atomic`]), and the output directory it creates.
 
 use std::fs;
-use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::io::Write;
+use std::path::Path;
 
+use super::atomic::{write_atomic, write_atomic_with};
 use super::IoError;
-
-/// Numbers the temporary files of one process.
-static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// Writes `path` atomically: `write` fills a temporary file in the same
-/// directory, which is then synced and renamed over `path`. On any error the
-/// temporary file is removed and `path` is left as it was.
-pub fn write_atomic_with<F>(path: impl AsRef<Path>, write: F) -> Result<(), IoError>
-where
-    F: FnOnce(&mut BufWriter<fs::File>) -> std::io::Result<()>,
-{
-    let path = path.as_ref();
-    let werr = |source: std::io::Error| IoError::Write {
-        path: path.to_path_buf(),
-        source,
-    };
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| werr(std::io::Error::other("the path has no file name")))?;
-    if path.is_dir() {
-        return Err(werr(std::io::Error::other("it is a directory")));
-    }
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    if !dir.is_dir() {
-        return Err(werr(std::io::Error::other(format!(
-            "the directory {} does not exist",
-            dir.display()
-        ))));
-    }
-    let n = TMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}-{n}",
-        file_name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let file = fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)?;
-        let mut w = BufWriter::new(file);
-        write(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        drop(file);
-        fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = fs::remove_file(&tmp);
-        return Err(werr(e));
-    }
-    Ok(())
-}
-
-/// Writes `bytes` to `path` atomically (see [`write_atomic_with`]).
-pub fn write_atomic(path: impl AsRef<Path>, bytes: &[u8]) -> Result<(), IoError> {
-    write_atomic_with(path, |w| w.write_all(bytes))
-}
 
 /// Writes a 1-D float64 NPY file (little-endian `<f8`, as `numpy.save` does), atomically.
 pub fn write_npy_1d(path: impl AsRef<Path>, data: &[f64]) -> Result<(), IoError> {
@@ -248,4 +186,18 @@ pub fn ensure_out_dir(path: impl AsRef<Path>) -> Result<(), IoError> {
         path: path.to_path_buf(),
         source,
     })
+}
+
+/// Removes `path` if it exists (a previous run's file that this run will
+/// write again last, so that it never describes a mixture of old and new
+/// files); a missing file is not an error.
+pub fn remove_previous(path: &Path) -> Result<(), IoError> {
+    match fs::remove_file(path) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(source) => Err(IoError::Write {
+            path: path.to_path_buf(),
+            source,
+        }),
+    }
 }

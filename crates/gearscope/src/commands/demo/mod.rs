@@ -128,7 +128,11 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let engine = engines::by_name(cfg.engine)
         .ok_or_else(|| anyhow!("the mrDMD engine {} is not available", cfg.engine))?;
     io::ensure_out_dir(&args.out)?;
+    let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
     let out = &args.out;
+    // summary.json is written last: removing the previous one first means a
+    // summary.json in the directory always describes the files beside it
+    io::remove_previous(&out.join("summary.json"))?;
     let mut progress = Progress::new();
     let say = |msg: &str| eprintln!("[demo {:6.1} s] {msg}", start.elapsed().as_secs_f64());
     say(&format!(
