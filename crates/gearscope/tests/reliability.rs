@@ -478,3 +478,35 @@ fn detect_is_reproducible_and_nearly_independent_of_the_thread_count() {
     assert!(diff <= 1e-12 * norm, "relative L2 {:e}", diff / norm);
     eprintln!("RAYON_NUM_THREADS 1 vs 2: relative L2 {:e}", diff / norm);
 }
+
+/// An I/O error was printed twice (`{:#}` showed the wrapper, which already
+/// names the cause, and then the cause): found while collecting the bad
+/// inputs of docs/reliability.md.
+#[test]
+fn an_io_error_is_one_sentence_without_repetition() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap();
+    let out = dir.path().join("out");
+    let (ok, _, err) = run(&["detect", d, "--out", out.to_str().unwrap()]);
+    assert!(!ok);
+    assert_eq!(
+        err,
+        format!("error: could not read {d}: it is a directory, not a file\n")
+    );
+    // a context and its cause are both kept
+    let (ok, _, err) = run(&[
+        "detect",
+        "x.csv",
+        "--calibration",
+        d,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(
+        err.starts_with(&format!("error: cannot read the calibration file {d}: "))
+            && err.lines().count() == 1
+            && err.len() > format!("error: cannot read the calibration file {d}: ").len() + 3,
+        "{err}"
+    );
+}

@@ -87,6 +87,39 @@ impl TorqueFileKind {
     }
 }
 
+/// How a piece of the file (a value, a channel name, a unit) appears in an
+/// error message: control characters escaped, at most 40 characters (then
+/// `…`), so the message stays one readable line whatever the file holds.
+fn shown(s: &str) -> String {
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i == 40 {
+            out.push('…');
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// The channel names for an error message: the first 8, then `and N more`.
+fn shown_names(names: &[String]) -> String {
+    let mut s = names
+        .iter()
+        .take(8)
+        .map(|n| shown(n))
+        .collect::<Vec<_>>()
+        .join(", ");
+    if names.len() > 8 {
+        s.push_str(&format!(" and {} more", names.len() - 8));
+    }
+    s
+}
+
 fn file_err(path: &Path, reason: impl Into<String>) -> GearsimError {
     GearsimError::TorqueFile {
         path: PathBuf::from(path),
@@ -113,7 +146,8 @@ pub fn read_torque(path: &Path, column: Option<&str>) -> Result<TorqueSeries, Ge
             path,
             format!(
                 "channel '{}' has unit '{}', which is not a torque unit (N-m, kN-m or MN-m)",
-                table.names[idx], table.units[idx]
+                shown(&table.names[idx]),
+                shown(&table.units[idx])
             ),
         )
     })?;
@@ -127,7 +161,7 @@ pub fn read_torque(path: &Path, column: Option<&str>) -> Result<TorqueSeries, Ge
             format!(
                 "row {} of channel '{}' is not a finite number ({v})",
                 i + 1,
-                table.names[idx]
+                shown(&table.names[idx])
             ),
         ));
     }
@@ -154,7 +188,7 @@ fn uniform_step(t: &[f64]) -> f64 {
 const DEFAULT_CHANNELS: [&str; 5] = ["hsshfttq", "gentq", "hsstorque", "hss_torque", "torque"];
 
 fn select_channel(table: &ChannelTable, column: Option<&str>) -> Result<usize, String> {
-    let list = || table.names.join(", ");
+    let list = || shown_names(&table.names);
     match column {
         Some(c) => {
             if let Some(i) = table
@@ -175,7 +209,8 @@ fn select_channel(table: &ChannelTable, column: Option<&str>) -> Result<usize, S
                 ));
             }
             Err(format!(
-                "there is no channel named '{c}' (channels: {})",
+                "there is no channel named '{}' (channels: {})",
+                shown(c),
                 list()
             ))
         }
@@ -278,7 +313,11 @@ pub fn read_openfast_text(path: &Path) -> Result<ChannelTable, GearsimError> {
             let v: f64 = f.parse().map_err(|_| {
                 file_err(
                     path,
-                    format!("line {} has a value '{f}' that is not a number", ln + 1),
+                    format!(
+                        "line {} has a value '{}' that is not a number",
+                        ln + 1,
+                        shown(f)
+                    ),
                 )
             })?;
             cols[c].push(v);
@@ -364,7 +403,11 @@ pub fn read_csv(path: &Path) -> Result<ChannelTable, GearsimError> {
             let v: f64 = f.parse().map_err(|_| {
                 file_err(
                     path,
-                    format!("line {} has a value '{f}' that is not a number", ln + 1),
+                    format!(
+                        "line {} has a value '{}' that is not a number",
+                        ln + 1,
+                        shown(f)
+                    ),
                 )
             })?;
             cols[c].push(v);
@@ -504,6 +547,24 @@ pub fn read_openfast_binary(path: &Path) -> Result<ChannelTable, GearsimError> {
         ));
     }
     let (nch, nt) = (nch as usize, nt as usize);
+    // every count is checked against the bytes left before anything of
+    // that size is allocated (a damaged header must not exhaust memory)
+    let per_channel = 2 * len_name
+        + if fmt == OutbFormat::NoCompressWithoutTime {
+            0
+        } else {
+            8
+        };
+    let left = buf.len().saturating_sub(c.pos + 16);
+    if nch.checked_mul(per_channel).is_none_or(|b| b > left) {
+        return Err(file_err(
+            path,
+            format!(
+                "the file is truncated or damaged: its header claims {nch} channels, more than its {} bytes can describe",
+                buf.len()
+            ),
+        ));
+    }
     let (t_a, t_b) = (c.f64("time header")?, c.f64("time header")?);
     let (scl, off): (Vec<f64>, Vec<f64>) = if fmt == OutbFormat::NoCompressWithoutTime {
         (vec![1.0; nch], vec![0.0; nch])
@@ -545,8 +606,13 @@ pub fn read_openfast_binary(path: &Path) -> Result<ChannelTable, GearsimError> {
     } else {
         2
     };
-    let expected = c.pos + time_bytes + val_bytes * nt * nch;
-    if buf.len() != expected {
+    let expected = nt
+        .checked_mul(nch)
+        .and_then(|v| v.checked_mul(val_bytes))
+        .and_then(|v| v.checked_add(time_bytes))
+        .and_then(|v| v.checked_add(c.pos));
+    if expected != Some(buf.len()) {
+        let expected = expected.map_or_else(|| "more".to_string(), |e| e.to_string());
         return Err(file_err(
             path,
             format!(

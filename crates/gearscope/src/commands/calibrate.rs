@@ -102,8 +102,9 @@ pub fn expand_inputs(inputs: &[String]) -> anyhow::Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// One healthy window's result.
-struct Healthy {
+/// One healthy window's result (its fields are this module's).
+#[derive(Debug)]
+pub struct Healthy {
     recording: String,
     window: usize,
     start: usize,
@@ -307,8 +308,8 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The windows of a `detect` summary.json.
-fn read_detect_summary(path: &Path) -> anyhow::Result<Vec<Healthy>> {
+/// The windows of a `detect` summary.json (an input of `calibrate`).
+pub fn read_detect_summary(path: &Path) -> anyhow::Result<Vec<Healthy>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let v: serde_json::Value = serde_json::from_str(&text)

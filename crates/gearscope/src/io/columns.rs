@@ -59,12 +59,12 @@ impl Table {
     /// The available columns, listed as `0 "t", 1 "acc"` (or `0, 1` without a header).
     pub fn describe_columns(&self) -> String {
         if self.has_header {
-            self.names
-                .iter()
-                .enumerate()
-                .map(|(i, n)| format!("{i} \"{n}\""))
-                .collect::<Vec<_>>()
-                .join(", ")
+            super::shown_list(
+                self.names
+                    .iter()
+                    .enumerate()
+                    .map(|(i, n)| format!("{i} \"{}\"", super::shown(n))),
+            )
         } else if self.names.len() <= 1 {
             "0 (the only column)".to_string()
         } else {
@@ -132,7 +132,7 @@ impl Table {
 
     fn column_label(&self, i: usize) -> String {
         if self.has_header {
-            format!("\"{}\" (index {i})", self.names[i])
+            format!("\"{}\" (index {i})", super::shown(&self.names[i]))
         } else {
             format!("{i}")
         }

@@ -215,6 +215,42 @@ pub enum IoError {
     },
 }
 
+/// How a piece of an input file (a cell, a name, a unit) appears in an
+/// error message: control characters escaped and at most 40 characters
+/// (then `…`), so that the message stays one readable line whatever the
+/// file holds (found by the fuzz targets, issue 27).
+pub fn shown(s: &str) -> String {
+    shown_max(s, 40)
+}
+
+/// [`shown`] with at most `max` characters.
+pub fn shown_max(s: &str, max: usize) -> String {
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i == max {
+            out.push('…');
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// A list for an error message: the first 8 items joined with `, `, then
+/// `and N more`.
+pub fn shown_list<I: IntoIterator<Item = String>>(items: I) -> String {
+    let items: Vec<String> = items.into_iter().collect();
+    let mut s = items.iter().take(8).cloned().collect::<Vec<_>>().join(", ");
+    if items.len() > 8 {
+        s.push_str(&format!(" and {} more", items.len() - 8));
+    }
+    s
+}
+
 /// A file format accepted by [`read_signal`] / [`read_table`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -388,6 +424,14 @@ pub fn read_table(path: impl AsRef<Path>) -> Result<Table, IoError> {
             });
         }
     };
+    parse_table(path, bytes)
+}
+
+/// Reads every column of a file's content `bytes`, as [`read_table`] does
+/// after reading the file: `path` names the file in errors and its extension
+/// takes part in recognising the format. Never panics on any input (the
+/// fuzz targets in `crates/gearscope/tests/fuzz.rs` check it).
+pub fn parse_table(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
     let (bytes, ext_path) = if bytes.starts_with(&[0x1f, 0x8b]) {
         (gzip::gunzip(path, &bytes)?, path.with_extension(""))
     } else {

@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use super::{Format, IoError, Table};
+use super::{shown, shown_max, Format, IoError, Table};
 
 /// Reads a NumPy `.npy` file: 1-D, 2-D (the longer axis is time) or a 1-D
 /// structured array, dtypes and orders as in the [module docs](super).
@@ -18,7 +18,13 @@ pub(super) fn read_npy(path: &Path, bytes: &[u8]) -> Result<Table, IoError> {
         format: Format::Npy,
         reason,
     };
-    let npy = npyz::NpyFile::new(bytes).map_err(|e| malformed(format!("bad header ({e})")))?;
+    // npyz's parse errors span several lines (a caret under the header
+    // text): the first one says what is wrong
+    let npy = npyz::NpyFile::new(bytes).map_err(|e| {
+        let e = e.to_string();
+        let first = e.lines().next().unwrap_or("").trim();
+        malformed(format!("bad header ({})", shown_max(first, 120)))
+    })?;
     let shape: Vec<u64> = npy.shape().to_vec();
     let order = npy.order();
     let ts = match npy.dtype() {
@@ -27,7 +33,7 @@ pub(super) fn read_npy(path: &Path, bytes: &[u8]) -> Result<Table, IoError> {
         other => {
             return Err(malformed(format!(
                 "dtype {} is not supported; save a plain numeric array",
-                other.descr()
+                shown(&other.descr())
             )))
         }
     };
@@ -94,6 +100,18 @@ pub(super) fn read_npy(path: &Path, bytes: &[u8]) -> Result<Table, IoError> {
             )))
         }
     };
+    // the shape must describe exactly the values read: a product that
+    // overflows (npyz wraps it) would otherwise size the columns below
+    let expected = shape
+        .iter()
+        .try_fold(1u64, |acc, &d| acc.checked_mul(d))
+        .and_then(|n| usize::try_from(n).ok());
+    if expected != Some(flat.len()) {
+        return Err(malformed(format!(
+            "its shape {shape:?} does not match the {} values it holds",
+            flat.len()
+        )));
+    }
     // Squeeze axes of length 1.
     let dims: Vec<usize> = shape
         .iter()
@@ -189,7 +207,10 @@ fn read_npy_records(
             "a structured array must be 1-D to be read as named columns, but its shape is {shape:?}"
         )));
     }
-    let n: usize = shape.iter().product::<u64>() as usize;
+    let n = shape
+        .iter()
+        .try_fold(1u64, |acc, &d| acc.checked_mul(d))
+        .and_then(|n| usize::try_from(n).ok());
     let mut layout = Vec::with_capacity(fields.len());
     let mut offset = 0usize;
     for f in fields {
@@ -208,8 +229,8 @@ fn read_npy_records(
         let Some((ts, size)) = ok else {
             return Err(malformed(format!(
                 "field \"{}\" has dtype {}, but every field must be a float or integer scalar",
-                f.name,
-                f.dtype.descr()
+                shown(&f.name),
+                shown(&f.dtype.descr())
             )));
         };
         layout.push((ts, offset, size));
@@ -217,7 +238,13 @@ fn read_npy_records(
     }
     let itemsize = offset;
     let data = npy.into_inner();
-    if data.len() < n * itemsize {
+    let needed = n.and_then(|n| n.checked_mul(itemsize));
+    let (Some(n), Some(needed)) = (n, needed) else {
+        return Err(malformed(format!(
+            "its shape {shape:?} describes more records than any file holds"
+        )));
+    };
+    if data.len() < needed {
         return Err(malformed(format!(
             "data could not be read ({} bytes for {n} records of {itemsize} bytes)",
             data.len()

@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use super::{Format, IoError, Table};
+use super::{shown, Format, IoError, Table};
 
 /// The bytes as UTF-8 text (a leading byte-order mark dropped); binary data is an error.
 pub(super) fn decode_text<'a>(path: &Path, bytes: &'a [u8]) -> Result<&'a str, IoError> {
@@ -85,7 +85,7 @@ pub(super) fn table_from_rows(
             path: path.to_path_buf(),
             line: *first_line,
             index,
-            cell: first[index].clone(),
+            cell: shown(&first[index]),
         });
     }
     let ncols = first.len();
@@ -124,11 +124,11 @@ pub(super) fn table_from_rows(
                 path: path.to_path_buf(),
                 line: *line,
                 column: if has_header {
-                    format!("\"{}\" (index {j})", names[j])
+                    format!("\"{}\" (index {j})", shown(&names[j]))
                 } else {
                     format!("{j}")
                 },
-                cell: cell.trim().to_string(),
+                cell: shown(cell.trim()),
             })?;
             columns[j].push(v);
         }

@@ -1,0 +1,1356 @@
+//! Structure-aware fuzzing of every parser gearscope has (issue 27), on
+//! stable Rust with `proptest`'s generators.
+//!
+//! Each target takes bytes and runs one parser (and what the command does
+//! with its result right after: column selection, the protocol a
+//! calibration implies). Its inputs are drawn from three sources:
+//! arbitrary bytes, mutations of valid seed files that the test makes
+//! (bit flips, interesting bytes and integers at random offsets, inserted
+//! format tokens, deletions, truncations, duplicated chunks), and a
+//! generator that builds the format's structure with arbitrary fields (an
+//! NPY header with any dtype, order and shape; a WAV header with any format
+//! tag, channel count and bit depth; text grids of numbers, names, quotes
+//! and comments; calibration JSON with any leaf replaced). A target passes
+//! when nothing panics, no execution takes longer than [`SLOW`], and every
+//! error is one sentence: one line, no control characters, at most
+//! [`MAX_MESSAGE`] characters beyond the file's path.
+//!
+//! `GEARSCOPE_FUZZ_SECONDS` (default 0.3) is each target's time budget and
+//! `GEARSCOPE_FUZZ_SEED` (default 27) the seed; `scripts/fuzz.sh` runs the
+//! targets for longer and prints the executions and crashes per target. A
+//! failing input is shrunk and written to `CARGO_TARGET_TMPDIR/fuzz-crashes/`;
+//! the `regression_*` tests below keep every crash found so far.
+
+use std::cell::{Cell, RefCell};
+use std::io::Write as _;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+use std::time::{Duration, Instant};
+
+use clap::Parser as _;
+use proptest::prelude::*;
+use proptest::strategy::ValueTree;
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+
+/// The longest error message accepted, not counting the file's path.
+const MAX_MESSAGE: usize = 600;
+
+/// An execution slower than this counts as a crash (a hang, or an
+/// allocation sized by a damaged header); inputs are at most a few KiB.
+const SLOW: Duration = Duration::from_secs(2);
+
+// ---------------------------------------------------------------- harness
+
+thread_local! {
+    static FUZZING: Cell<bool> = const { Cell::new(false) };
+    static LAST_PANIC: RefCell<String> = const { RefCell::new(String::new()) };
+}
+
+/// A panic hook that is silent inside a fuzz execution (the panic is
+/// recorded and reported with its input) and the default one elsewhere.
+fn install_hook() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        let default = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if FUZZING.with(Cell::get) {
+                let at = info
+                    .location()
+                    .map(|l| format!(" at {}:{}", l.file(), l.line()))
+                    .unwrap_or_default();
+                let msg = info
+                    .payload()
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| info.payload().downcast_ref::<String>().cloned())
+                    .unwrap_or_default();
+                LAST_PANIC.with(|p| *p.borrow_mut() = format!("panic{at}: {msg}"));
+            } else {
+                default(info);
+            }
+        }));
+    });
+}
+
+/// Checks that an error message is one sentence: one line, printable, short.
+fn one_sentence(msg: &str, path: &Path) -> Result<(), String> {
+    let rest = msg.replace(&path.display().to_string(), "");
+    if msg.trim().is_empty() {
+        return Err("an empty error message".into());
+    }
+    if let Some(c) = msg.chars().find(|c| c.is_control()) {
+        return Err(format!(
+            "the error message holds the control character {c:?}: {msg:?}"
+        ));
+    }
+    if rest.chars().count() > MAX_MESSAGE {
+        return Err(format!(
+            "an error message of {} characters: {:?}…",
+            rest.chars().count(),
+            msg.chars().take(200).collect::<String>()
+        ));
+    }
+    Ok(())
+}
+
+/// One execution: `Err` describes a crash (a panic or a bad message).
+fn execute(target: &Target, bytes: &[u8], scratch: &Path) -> Result<(), String> {
+    FUZZING.with(|f| f.set(true));
+    let t0 = Instant::now();
+    let outcome = catch_unwind(AssertUnwindSafe(|| (target.run)(bytes, scratch)));
+    let took = t0.elapsed();
+    FUZZING.with(|f| f.set(false));
+    if took > SLOW {
+        return Err(format!(
+            "slow: one execution took {:.1} s",
+            took.as_secs_f64()
+        ));
+    }
+    match outcome {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err((msg, path))) => one_sentence(&msg, &path),
+        Err(_) => Err(LAST_PANIC.with(|p| p.borrow().clone())),
+    }
+}
+
+/// What one target's run found.
+struct Report {
+    executions: u64,
+    crashes: Vec<(Vec<u8>, String)>,
+}
+
+fn budget() -> Duration {
+    let s = std::env::var("GEARSCOPE_FUZZ_SECONDS")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+        .unwrap_or(0.3);
+    Duration::from_secs_f64(s.max(0.0))
+}
+
+fn seed() -> u64 {
+    std::env::var("GEARSCOPE_FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(27)
+}
+
+/// Runs `target` for the time budget (at least 200 executions); shrinks and
+/// saves each distinct crash.
+fn fuzz(target: &Target) -> Report {
+    install_hook();
+    let scratch = tempfile::tempdir().unwrap();
+    let mut key = [0u8; 32];
+    key[..8].copy_from_slice(&seed().to_le_bytes());
+    key[8..8 + target.name.len().min(24)]
+        .copy_from_slice(&target.name.as_bytes()[..target.name.len().min(24)]);
+    let mut runner = TestRunner::new_with_rng(
+        Config::default(),
+        TestRng::from_seed(RngAlgorithm::ChaCha, &key),
+    );
+    let strategy = (target.inputs)();
+    let start = Instant::now();
+    let budget = budget();
+    let mut report = Report {
+        executions: 0,
+        crashes: Vec::new(),
+    };
+    // an abort (an allocation failure, a stack overflow) ends the process
+    // before anything can be reported: scripts/fuzz.sh keeps each input on
+    // disk while it runs, so such an input survives as last-input.bin
+    let keep = std::env::var_os("GEARSCOPE_FUZZ_KEEP_INPUT").is_some();
+    let last = crash_dir(target.name).join("last-input.bin");
+    if keep {
+        let _ = std::fs::create_dir_all(crash_dir(target.name));
+    }
+    while start.elapsed() < budget || report.executions < 200 {
+        let mut tree = strategy.new_tree(&mut runner).unwrap();
+        report.executions += 1;
+        if keep {
+            let _ = std::fs::write(&last, tree.current());
+        }
+        let Err(first) = execute(target, &tree.current(), scratch.path()) else {
+            continue;
+        };
+        // shrink: simplify while it still fails
+        let mut smallest = (tree.current(), first);
+        for _ in 0..2000 {
+            if !tree.simplify() {
+                break;
+            }
+            report.executions += 1;
+            match execute(target, &tree.current(), scratch.path()) {
+                Err(why) => smallest = (tree.current(), why),
+                Ok(()) => {
+                    if !tree.complicate() {
+                        break;
+                    }
+                }
+            }
+        }
+        if !report
+            .crashes
+            .iter()
+            .any(|(_, w)| same_crash(w, &smallest.1))
+        {
+            save_crash(target.name, &smallest.0);
+            report.crashes.push(smallest);
+        }
+        if report.crashes.len() >= 5 {
+            break;
+        }
+    }
+    if keep {
+        let _ = std::fs::remove_file(&last);
+    }
+    eprintln!(
+        "fuzz {}: {} executions, {} crashes in {:.1} s (seed {})",
+        target.name,
+        report.executions,
+        report.crashes.len(),
+        start.elapsed().as_secs_f64(),
+        seed()
+    );
+    report
+}
+
+/// Two crashes are the same when they panic at the same place (or give the
+/// same kind of bad message).
+fn same_crash(a: &str, b: &str) -> bool {
+    let key = |s: &str| s.split(':').take(3).collect::<Vec<_>>().join(":");
+    key(a) == key(b)
+}
+
+fn crash_dir(target: &str) -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("fuzz-crashes")
+        .join(target)
+}
+
+fn save_crash(target: &str, bytes: &[u8]) {
+    let dir = crash_dir(target);
+    if std::fs::create_dir_all(&dir).is_ok() {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for &b in bytes {
+            h = (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
+        }
+        let _ = std::fs::write(dir.join(format!("crash-{h:016x}.bin")), bytes);
+    }
+}
+
+fn assert_no_crash(target: &Target) {
+    let report = fuzz(target);
+    if !report.crashes.is_empty() {
+        let list: Vec<String> = report
+            .crashes
+            .iter()
+            .map(|(b, why)| format!("  {why}\n  input ({} bytes): {:?}", b.len(), escape(b)))
+            .collect();
+        panic!(
+            "fuzz target {} crashed {} times in {} executions:\n{}",
+            target.name,
+            report.crashes.len(),
+            report.executions,
+            list.join("\n")
+        );
+    }
+}
+
+fn escape(b: &[u8]) -> String {
+    let s: String = b
+        .iter()
+        .take(600)
+        .flat_map(|&c| std::ascii::escape_default(c))
+        .map(char::from)
+        .collect();
+    if b.len() > 600 {
+        format!("{s}…")
+    } else {
+        s
+    }
+}
+
+/// A parser under test: `Ok` for accepted input, `Err((message, path))` for a
+/// rejection (the message is checked to be one sentence).
+type Run = fn(&[u8], &Path) -> Result<(), (String, PathBuf)>;
+
+struct Target {
+    name: &'static str,
+    run: Run,
+    inputs: fn() -> BoxedStrategy<Vec<u8>>,
+}
+
+// ---------------------------------------------------------------- mutations
+
+/// One edit of a seed file.
+#[derive(Debug, Clone)]
+enum Mutation {
+    Flip(prop::sample::Index, u8),
+    Set(prop::sample::Index, u8),
+    Insert(prop::sample::Index, Vec<u8>),
+    Delete(prop::sample::Index, usize),
+    Truncate(prop::sample::Index),
+    Int(prop::sample::Index, u8, i64),
+    Duplicate(prop::sample::Index, usize),
+}
+
+const INTERESTING_BYTES: &[u8] = &[
+    0, 1, 0x7f, 0x80, 0xff, b'\n', b'\r', b',', b';', b'"', b'#', b' ', b'\t', b'-', b'.', b'e',
+    b'(', b')', b'\'', b'{', b'}', b'[', b']', b':',
+];
+
+const INTERESTING_INTS: &[i64] = &[
+    0,
+    1,
+    2,
+    -1,
+    3,
+    4,
+    7,
+    8,
+    16,
+    24,
+    32,
+    64,
+    255,
+    256,
+    0x7fff,
+    0x8000,
+    0xffff,
+    0x7fff_ffff,
+    -0x8000_0000,
+    0xffff_ffff,
+    i64::MAX,
+    i64::MIN,
+];
+
+fn mutation(tokens: &'static [&'static str]) -> impl Strategy<Value = Mutation> {
+    let byte = prop_oneof![prop::sample::select(INTERESTING_BYTES), any::<u8>()];
+    let insert = prop_oneof![
+        prop::sample::select(tokens).prop_map(|t| t.as_bytes().to_vec()),
+        prop::collection::vec(any::<u8>(), 1..16),
+    ];
+    let int = prop_oneof![prop::sample::select(INTERESTING_INTS), any::<i64>()];
+    prop_oneof![
+        (any::<prop::sample::Index>(), 0u8..8).prop_map(|(i, b)| Mutation::Flip(i, b)),
+        (any::<prop::sample::Index>(), byte).prop_map(|(i, b)| Mutation::Set(i, b)),
+        (any::<prop::sample::Index>(), insert).prop_map(|(i, t)| Mutation::Insert(i, t)),
+        (any::<prop::sample::Index>(), 1usize..64).prop_map(|(i, n)| Mutation::Delete(i, n)),
+        any::<prop::sample::Index>().prop_map(Mutation::Truncate),
+        (
+            any::<prop::sample::Index>(),
+            prop::sample::select(&[1u8, 2, 4, 8][..]),
+            int
+        )
+            .prop_map(|(i, w, v)| Mutation::Int(i, w, v)),
+        (any::<prop::sample::Index>(), 1usize..256).prop_map(|(i, n)| Mutation::Duplicate(i, n)),
+    ]
+}
+
+fn apply(mut b: Vec<u8>, edits: &[Mutation]) -> Vec<u8> {
+    for m in edits {
+        let pos = |i: &prop::sample::Index, len: usize| if len == 0 { 0 } else { i.index(len) };
+        match m {
+            Mutation::Flip(i, bit) if !b.is_empty() => {
+                let p = pos(i, b.len());
+                b[p] ^= 1 << bit;
+            }
+            Mutation::Set(i, v) if !b.is_empty() => {
+                let p = pos(i, b.len());
+                b[p] = *v;
+            }
+            Mutation::Insert(i, t) => {
+                let p = pos(i, b.len() + 1);
+                b.splice(p..p, t.iter().copied());
+            }
+            Mutation::Delete(i, n) if !b.is_empty() => {
+                let p = pos(i, b.len());
+                let e = (p + n).min(b.len());
+                b.drain(p..e);
+            }
+            Mutation::Truncate(i) => {
+                let p = pos(i, b.len() + 1);
+                b.truncate(p);
+            }
+            Mutation::Int(i, w, v) => {
+                let w = usize::from(*w);
+                if b.len() >= w {
+                    let p = pos(i, b.len() - w + 1);
+                    b[p..p + w].copy_from_slice(&v.to_le_bytes()[..w]);
+                }
+            }
+            Mutation::Duplicate(i, n) if !b.is_empty() => {
+                let p = pos(i, b.len());
+                let e = (p + n).min(b.len());
+                let chunk: Vec<u8> = b[p..e].to_vec();
+                b.splice(e..e, chunk);
+            }
+            _ => {}
+        }
+    }
+    b
+}
+
+/// Arbitrary bytes, mutated seeds, and the format's own generator.
+fn inputs(
+    seeds: Vec<Vec<u8>>,
+    tokens: &'static [&'static str],
+    structured: BoxedStrategy<Vec<u8>>,
+) -> BoxedStrategy<Vec<u8>> {
+    let mutated = (
+        prop::sample::select(seeds),
+        prop::collection::vec(mutation(tokens), 1..8),
+    )
+        .prop_map(|(s, m)| apply(s, &m));
+    let structured_mutated = (
+        structured.clone(),
+        prop::collection::vec(mutation(tokens), 0..4),
+    )
+        .prop_map(|(s, m)| apply(s, &m));
+    prop_oneof![
+        1 => prop::collection::vec(any::<u8>(), 0..512),
+        4 => mutated,
+        3 => structured,
+        2 => structured_mutated,
+    ]
+    .boxed()
+}
+
+// ---------------------------------------------------------------- seeds
+
+/// A gear-like signal of `n` samples, with `t` and `angle_deg`.
+fn signal(n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.5).collect();
+    let a: Vec<f64> = (0..n).map(|k| k as f64 * 0.9).collect();
+    let acc: Vec<f64> = (0..n)
+        .map(|k| (k as f64 / 4.0).sin() + if k % 40 == 0 { 0.3 } else { 0.0 })
+        .collect();
+    (t, a, acc)
+}
+
+/// Seed files written by gearscope's own writers (and by hand) in `dir`.
+fn table_seeds() -> Vec<Vec<u8>> {
+    let dir = tempfile::tempdir().unwrap();
+    let (t, a, acc) = signal(24);
+    let p = |n: &str| dir.path().join(n);
+    gearscope::io::write_csv(p("s.csv"), &["t", "angle_deg", "acc"], &[&t, &a, &acc]).unwrap();
+    gearscope::io::write_npy_1d(p("s1.npy"), &acc).unwrap();
+    let flat: Vec<f64> = (0..24).flat_map(|i| [t[i], a[i], acc[i]]).collect();
+    gearscope::io::write_npy_2d(p("s2.npy"), 24, 3, &flat).unwrap();
+    gearscope::io::write_npy_columns(p("s3.npy"), &["t", "angle_deg", "acc"], &[&t, &a, &acc])
+        .unwrap();
+    let mut seeds: Vec<Vec<u8>> = ["s.csv", "s1.npy", "s2.npy", "s3.npy"]
+        .iter()
+        .map(|n| std::fs::read(p(n)).unwrap())
+        .collect();
+    let text: String = std::iter::once("# t acc\n".to_string())
+        .chain((0..24).map(|i| format!("{} {}\n", t[i], acc[i])))
+        .collect();
+    seeds.push(text.into_bytes());
+    let semi: String = std::iter::once("t;acc\n".to_string())
+        .chain((0..24).map(|i| format!("{};{}\n", t[i], acc[i]).replace('.', ",")))
+        .collect();
+    seeds.push(semi.into_bytes());
+    seeds.push(wav_bytes(1, 16, 1, &acc));
+    seeds.push(wav_bytes(2, 24, 1, &acc));
+    seeds.push(wav_bytes(1, 32, 3, &acc));
+    seeds
+}
+
+/// A WAV file by hand: `channels`, `bits`, format tag `tag` (1 PCM, 3 float).
+fn wav_bytes(channels: u16, bits: u16, tag: u16, x: &[f64]) -> Vec<u8> {
+    let bps = usize::from(bits).div_ceil(8);
+    let mut data = Vec::new();
+    for &v in x {
+        for _ in 0..channels {
+            if tag == 3 {
+                data.extend_from_slice(&(v as f32).to_le_bytes());
+            } else {
+                let q = (v * 0.4 * 2f64.powi(i32::from(bits) - 1)) as i64;
+                data.extend_from_slice(&q.to_le_bytes()[..bps]);
+            }
+        }
+    }
+    wav_raw(tag, channels, 8000, bits, None, None, &data)
+}
+
+/// A RIFF/WAVE container with arbitrary fields (`None`: the consistent value).
+fn wav_raw(
+    tag: u16,
+    channels: u16,
+    rate: u32,
+    bits: u16,
+    block_align: Option<u16>,
+    data_len: Option<u32>,
+    data: &[u8],
+) -> Vec<u8> {
+    let ba = block_align.unwrap_or(channels.wrapping_mul(bits.div_ceil(8)));
+    let mut v = Vec::new();
+    v.extend_from_slice(b"RIFF");
+    v.extend_from_slice(&((36 + data.len()) as u32).to_le_bytes());
+    v.extend_from_slice(b"WAVEfmt ");
+    v.extend_from_slice(&16u32.to_le_bytes());
+    v.extend_from_slice(&tag.to_le_bytes());
+    v.extend_from_slice(&channels.to_le_bytes());
+    v.extend_from_slice(&rate.to_le_bytes());
+    v.extend_from_slice(&rate.wrapping_mul(u32::from(ba)).to_le_bytes());
+    v.extend_from_slice(&ba.to_le_bytes());
+    v.extend_from_slice(&bits.to_le_bytes());
+    v.extend_from_slice(b"data");
+    v.extend_from_slice(&data_len.unwrap_or(data.len() as u32).to_le_bytes());
+    v.extend_from_slice(data);
+    v
+}
+
+/// An NPY file with an arbitrary header dictionary text and data.
+fn npy_raw(version: u8, header: &str, data: &[u8]) -> Vec<u8> {
+    let mut v = b"\x93NUMPY".to_vec();
+    v.push(version);
+    v.push(0);
+    let pre = if version == 1 { 10 } else { 12 };
+    let mut h = header.to_string();
+    while !(pre + h.len() + 1).is_multiple_of(64) {
+        h.push(' ');
+    }
+    h.push('\n');
+    if version == 1 {
+        v.extend_from_slice(&(h.len() as u16).to_le_bytes());
+    } else {
+        v.extend_from_slice(&(h.len() as u32).to_le_bytes());
+    }
+    v.extend_from_slice(h.as_bytes());
+    v.extend_from_slice(data);
+    v
+}
+
+fn gzip(bytes: &[u8]) -> Vec<u8> {
+    let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+    e.write_all(bytes).unwrap();
+    e.finish().unwrap()
+}
+
+// ---------------------------------------------------------------- generators
+
+const TEXT_TOKENS: &[&str] = &[
+    ",",
+    ";",
+    "\"",
+    "\"\"",
+    "#",
+    "# t acc\n",
+    "\n",
+    "\r\n",
+    "\r",
+    "\t",
+    " ",
+    "nan",
+    "NaN",
+    "inf",
+    "-inf",
+    "1e308",
+    "1e999",
+    "-0",
+    "0x10",
+    "1,5",
+    "\u{feff}",
+    "é",
+    "\u{0}",
+    "t",
+    "acc",
+    "angle_deg",
+    "time",
+    "1.0",
+    "-2.5e-3",
+];
+
+const NPY_TOKENS: &[&str] = &[
+    "'descr': '<f8'",
+    "'descr': '|O'",
+    "'descr': [('a', '<f8'), ('b', '>i2')]",
+    "'fortran_order': True",
+    "'shape': (18446744073709551615,)",
+    "'shape': (0,)",
+    "'shape': (3, 0, 5)",
+    "(4294967296, 4294967296)",
+    "{",
+    "}",
+    ",",
+    "'",
+];
+
+const WAV_TOKENS: &[&str] = &[
+    "RIFF",
+    "WAVE",
+    "fmt ",
+    "data",
+    "LIST",
+    "fact",
+    "\u{0}\u{0}\u{0}\u{0}",
+];
+
+fn cell() -> impl Strategy<Value = String> {
+    prop_oneof![
+        4 => any::<f64>().prop_map(|v| v.to_string()),
+        2 => (-1000i64..1000).prop_map(|v| v.to_string()),
+        1 => prop::sample::select(&["t", "acc", "angle_deg", "time", "x", ""][..]).prop_map(String::from),
+        1 => prop::sample::select(&["nan", "inf", "-inf", "1e999", "\"1.5\"", "\"a,b\"", "\"x\ny\"", "1,5", "--1", "1e", "."][..]).prop_map(String::from),
+        1 => "[ -~]{0,12}",
+    ]
+}
+
+fn text_structured() -> BoxedStrategy<Vec<u8>> {
+    (
+        prop::sample::select(&[",", ";", " ", "\t", "  ", ", "][..]),
+        prop::sample::select(&["\n", "\r\n"][..]),
+        prop::collection::vec(prop::collection::vec(cell(), 1..5), 0..24),
+        prop::option::of(prop::collection::vec("[a-z_]{1,9}", 1..5)),
+        prop::collection::vec("# [ -~]{0,20}", 0..3),
+        any::<bool>(),
+    )
+        .prop_map(|(d, nl, rows, header, comments, bom)| {
+            let mut s = String::new();
+            if bom {
+                s.push('\u{feff}');
+            }
+            for c in comments {
+                s.push_str(&c);
+                s.push_str(nl);
+            }
+            if let Some(h) = header {
+                s.push_str(&h.join(d));
+                s.push_str(nl);
+            }
+            for r in rows {
+                s.push_str(&r.join(d));
+                s.push_str(nl);
+            }
+            s.into_bytes()
+        })
+        .boxed()
+}
+
+fn npy_structured() -> BoxedStrategy<Vec<u8>> {
+    let descr = prop::sample::select(
+        &[
+            "'<f8'",
+            "'>f8'",
+            "'<f4'",
+            "'>f4'",
+            "'<i8'",
+            "'>i2'",
+            "'|i1'",
+            "'|u1'",
+            "'<u4'",
+            "'<u8'",
+            "'<f2'",
+            "'<c16'",
+            "'|b1'",
+            "'<U3'",
+            "'|S4'",
+            "'|O'",
+            "'<M8[s]'",
+            "'<V8'",
+            "[('t', '<f8'), ('acc', '<f8')]",
+            "[('a', '>i4'), ('b', '<f4')]",
+            "[('a', '<f8'), ('a', '<f8')]",
+            "[('x', [('y', '<f8')])]",
+            "[('x', '<f8', (2,))]",
+            "[]",
+            "'zz'",
+        ][..],
+    );
+    let dim = prop_oneof![
+        4 => 0u64..40,
+        1 => Just(u64::MAX),
+        1 => Just(1u64 << 32),
+        1 => any::<u64>(),
+    ];
+    (
+        prop::sample::select(&[1u8, 2, 3][..]),
+        descr,
+        any::<bool>(),
+        prop::collection::vec(dim, 0..4),
+        prop::collection::vec(any::<u8>(), 0..400),
+        any::<bool>(),
+    )
+        .prop_map(|(version, descr, fortran, shape, data, trailing_comma)| {
+            let dims: Vec<String> = shape.iter().map(|d| d.to_string()).collect();
+            let shape = match (dims.len(), trailing_comma) {
+                (1, _) => format!("({},)", dims[0]),
+                (_, true) => format!("({},)", dims.join(", ")),
+                _ => format!("({})", dims.join(", ")),
+            };
+            let header = format!(
+                "{{'descr': {descr}, 'fortran_order': {}, 'shape': {shape}, }}",
+                if fortran { "True" } else { "False" }
+            );
+            npy_raw(version, &header, &data)
+        })
+        .boxed()
+}
+
+fn wav_structured() -> BoxedStrategy<Vec<u8>> {
+    (
+        prop::sample::select(&[1u16, 3, 0xfffe, 0, 2, 6, 7][..]),
+        prop_oneof![0u16..9, any::<u16>()],
+        prop_oneof![Just(8000u32), Just(0), any::<u32>()],
+        prop_oneof![
+            prop::sample::select(&[0u16, 1, 4, 8, 12, 16, 20, 24, 32, 48, 64][..]),
+            any::<u16>()
+        ],
+        prop::option::of(any::<u16>()),
+        prop::option::of(any::<u32>()),
+        prop::collection::vec(any::<u8>(), 0..300),
+    )
+        .prop_map(|(tag, ch, rate, bits, ba, dl, data)| wav_raw(tag, ch, rate, bits, ba, dl, &data))
+        .boxed()
+}
+
+// ---------------------------------------------------------------- targets
+
+/// The file name a target's bytes are parsed under (its extension counts).
+fn table_target(bytes: &[u8], name: &str) -> Result<(), (String, PathBuf)> {
+    let path = PathBuf::from(name);
+    let table = gearscope::io::parse_table(&path, bytes.to_vec())
+        .map_err(|e| (e.to_string(), path.clone()))?;
+    // what every command does next: choose a column
+    let sels = [None, Some("acc"), Some("1"), Some("ACC")];
+    let mut last = Ok(());
+    for s in sels {
+        let sel = s.map(|s| s.parse::<gearscope::io::ColumnSel>().unwrap());
+        match table.clone().into_signal(sel.as_ref()) {
+            Ok(sig) => {
+                let _ = sig.sample_interval();
+                let _ = sig.info();
+            }
+            Err(e) => {
+                one_sentence(&e.to_string(), &path).map_err(|w| (w, path.clone()))?;
+                last = Err((e.to_string(), path.clone()));
+            }
+        }
+    }
+    let _ = last;
+    Ok(())
+}
+
+fn run_text(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+    // the extension changes the decision between CSV and text
+    table_target(b, "x.csv")?;
+    table_target(b, "x.txt")
+}
+
+fn run_npy(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+    table_target(b, "x.npy")
+}
+
+fn run_wav(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+    table_target(b, "x.wav")
+}
+
+fn run_gzip(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+    table_target(b, "x.csv.gz")
+}
+
+/// Writes `bytes` to `scratch/name` for the readers that take a path.
+fn scratch_file(scratch: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let p = scratch.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p
+}
+
+fn run_openfast_text(b: &[u8], scratch: &Path) -> Result<(), (String, PathBuf)> {
+    let p = scratch_file(scratch, "torque.out", b);
+    gearsim::torque::read_torque(&p, None).map_err(|e| (e.to_string(), p.clone()))?;
+    Ok(())
+}
+
+fn run_openfast_binary(b: &[u8], scratch: &Path) -> Result<(), (String, PathBuf)> {
+    let p = scratch_file(scratch, "torque.outb", b);
+    gearsim::torque::read_torque(&p, None).map_err(|e| (e.to_string(), p.clone()))?;
+    Ok(())
+}
+
+fn run_torque_csv(b: &[u8], scratch: &Path) -> Result<(), (String, PathBuf)> {
+    let p = scratch_file(scratch, "torque.csv", b);
+    gearsim::torque::read_torque(&p, None).map_err(|e| (e.to_string(), p.clone()))?;
+    Ok(())
+}
+
+#[derive(clap::Parser)]
+struct Cli {
+    #[command(flatten)]
+    protocol: gearscope::protocol::ProtocolArgs,
+}
+
+fn run_calibration(b: &[u8], scratch: &Path) -> Result<(), (String, PathBuf)> {
+    let p = scratch_file(scratch, "calibration.json", b);
+    let err = |e: anyhow::Error| (format!("{e:#}"), p.clone());
+    let cal = gearscope::commands::detect::read_calibration(&p).map_err(err)?;
+    // what detect does next with it: a verdict, and the protocol it implies
+    let _ = cal.verdict(1.0);
+    let _ = cal.threshold_at(0.05);
+    let (t, a, acc) = signal(3000);
+    let sig = gearscope::io::Signal {
+        path: PathBuf::from("s.csv"),
+        format: gearscope::io::Format::Csv,
+        values: acc,
+        name: "acc".into(),
+        index: 2,
+        columns: vec!["t".into(), "angle_deg".into(), "acc".into()],
+        t: Some(t),
+        angle_deg: Some(a),
+        sample_rate: None,
+    };
+    let args = Cli::parse_from(["x"]).protocol;
+    let protocol = args
+        .resolve(&sig, cal.configuration.as_ref())
+        .map_err(err)?;
+    let _ = gearscope::recording::windows(sig.len(), protocol.window, protocol.hop);
+    gearscope::memory::check_detect(protocol.window, &protocol.options, &protocol.engine, None)
+        .map_err(err)?;
+    Ok(())
+}
+
+fn run_detect_summary(b: &[u8], scratch: &Path) -> Result<(), (String, PathBuf)> {
+    let p = scratch_file(scratch, "summary.json", b);
+    gearscope::commands::calibrate::read_detect_summary(&p)
+        .map_err(|e| (format!("{e:#}"), p.clone()))?;
+    Ok(())
+}
+
+fn run_checkpoint(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+    // infallible by design: unreadable lines are counted, never an error
+    let text = String::from_utf8_lossy(b);
+    let (kept, skipped) = gearscope::evaluate::read_checkpoint(&text, "fp");
+    assert!(kept.len() + skipped <= text.lines().count());
+    Ok(())
+}
+
+// ------------------------------------------------ seeds of the other formats
+
+/// Seed files: OpenFAST text, OpenFAST binary (the four formats), torque CSV.
+type TorqueSeeds = (Vec<Vec<u8>>, Vec<Vec<u8>>, Vec<Vec<u8>>);
+
+fn torque_seeds() -> TorqueSeeds {
+    use gearsim::torque::{write_openfast_binary, write_openfast_text, OutbFormat};
+    let dir = tempfile::tempdir().unwrap();
+    let time: Vec<f64> = (0..30).map(|k| k as f64 * 0.05).collect();
+    let tq: Vec<f64> = (0..30).map(|k| 40.0 + (k as f64 * 0.3).sin()).collect();
+    let ws: Vec<f64> = (0..30).map(|k| 8.0 + 0.1 * k as f64).collect();
+    let chans = vec![tq.clone(), ws.clone()];
+    let names = ["HSShftTq", "Wind1VelX"];
+    let units = ["(kN-m)", "(m/s)"];
+    let mut bin = Vec::new();
+    for (i, f) in [
+        OutbFormat::WithTime,
+        OutbFormat::WithoutTime,
+        OutbFormat::NoCompressWithoutTime,
+        OutbFormat::ChanLenIn,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let p = dir.path().join(format!("t{i}.outb"));
+        write_openfast_binary(&p, f, &time, &names, &units, &chans).unwrap();
+        bin.push(std::fs::read(&p).unwrap());
+    }
+    let p = dir.path().join("t.out");
+    write_openfast_text(&p, &time, &names, &units, &chans).unwrap();
+    let text = vec![std::fs::read(&p).unwrap()];
+    let csv: String = std::iter::once("Time,HSShftTq\n".to_string())
+        .chain((0..30).map(|k| format!("{},{}\n", time[k], tq[k])))
+        .collect();
+    (text, bin, vec![csv.into_bytes()])
+}
+
+fn calibration_seed() -> serde_json::Value {
+    let cal = gearscope::detection::builtin::builtin_calibrations().unwrap();
+    serde_json::to_value(&cal[0]).unwrap()
+}
+
+/// A JSON value with some leaves replaced, keys removed or values nested.
+fn json_structured(seed: serde_json::Value) -> BoxedStrategy<Vec<u8>> {
+    let leaf = prop_oneof![
+        Just(serde_json::Value::Null),
+        any::<i64>().prop_map(serde_json::Value::from),
+        any::<f64>().prop_map(|v| serde_json::Number::from_f64(v)
+            .map(serde_json::Value::Number)
+            .unwrap_or(serde_json::Value::Null)),
+        Just(serde_json::json!(1e308)),
+        Just(serde_json::json!(u64::MAX)),
+        Just(serde_json::json!(-1)),
+        Just(serde_json::json!(0)),
+        "[ -~]{0,8}".prop_map(serde_json::Value::from),
+        Just(serde_json::json!([])),
+        Just(serde_json::json!({})),
+        Just(serde_json::json!(true)),
+    ];
+    (
+        prop::collection::vec((any::<prop::sample::Index>(), leaf, 0u8..3), 1..6),
+        any::<bool>(),
+    )
+        .prop_map(move |(edits, pretty)| {
+            let mut v = seed.clone();
+            for (i, new, how) in edits {
+                let mut paths = Vec::new();
+                collect_paths(&v, &mut Vec::new(), &mut paths);
+                if paths.is_empty() {
+                    break;
+                }
+                let path = &paths[i.index(paths.len())];
+                edit_json(&mut v, path, new, how);
+            }
+            if pretty {
+                serde_json::to_vec_pretty(&v).unwrap()
+            } else {
+                serde_json::to_vec(&v).unwrap()
+            }
+        })
+        .boxed()
+}
+
+#[derive(Clone, Debug)]
+enum Step {
+    Key(String),
+    Idx(usize),
+}
+
+fn collect_paths(v: &serde_json::Value, at: &mut Vec<Step>, out: &mut Vec<Vec<Step>>) {
+    out.push(at.clone());
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, c) in m {
+                at.push(Step::Key(k.clone()));
+                collect_paths(c, at, out);
+                at.pop();
+            }
+        }
+        serde_json::Value::Array(a) => {
+            for (i, c) in a.iter().enumerate().take(4) {
+                at.push(Step::Idx(i));
+                collect_paths(c, at, out);
+                at.pop();
+            }
+        }
+        _ => {}
+    }
+}
+
+/// `how`: 0 replace, 1 remove (from its parent), 2 wrap in an array.
+fn edit_json(v: &mut serde_json::Value, path: &[Step], new: serde_json::Value, how: u8) {
+    let Some((last, parent)) = path.split_last() else {
+        *v = new;
+        return;
+    };
+    let mut p = v;
+    for s in parent {
+        p = match (s, p) {
+            (Step::Key(k), serde_json::Value::Object(m)) => m.get_mut(k).unwrap(),
+            (Step::Idx(i), serde_json::Value::Array(a)) => &mut a[*i],
+            _ => return,
+        };
+    }
+    match (last, p) {
+        (Step::Key(k), serde_json::Value::Object(m)) => match how {
+            1 => {
+                m.remove(k);
+            }
+            2 => {
+                let old = m[k].take();
+                m[k] = serde_json::json!([old]);
+            }
+            _ => {
+                m[k] = new;
+            }
+        },
+        (Step::Idx(i), serde_json::Value::Array(a)) => match how {
+            1 => {
+                a.remove(*i);
+            }
+            _ => a[*i] = new,
+        },
+        _ => {}
+    }
+}
+
+fn detect_summary_seed() -> serde_json::Value {
+    let cal = calibration_seed();
+    serde_json::json!({
+        "command": "detect",
+        "input": {"path": "r.csv"},
+        "windows": [
+            {"window": 0, "start": 0, "damage_index": 3.5, "configuration": cal["configuration"]},
+            {"window": 1, "start": 2000, "damage_index": null, "verdict_reason": "no events",
+             "configuration": cal["configuration"]},
+        ],
+    })
+}
+
+const JSON_TOKENS: &[&str] = &[
+    "{",
+    "}",
+    "[",
+    "]",
+    ",",
+    ":",
+    "\"",
+    "null",
+    "true",
+    "1e999",
+    "-",
+    "\\u0000",
+    "\\ud800",
+    "\"configuration\"",
+    "\"samples\"",
+    "\"threshold\"",
+    "NaN",
+];
+
+// ---------------------------------------------------------------- the tests
+
+fn text_target() -> Target {
+    Target {
+        name: "text",
+        run: run_text,
+        inputs: || inputs(table_seeds(), TEXT_TOKENS, text_structured()),
+    }
+}
+
+#[test]
+fn fuzz_csv_and_text() {
+    assert_no_crash(&text_target());
+}
+
+#[test]
+fn fuzz_npy() {
+    assert_no_crash(&Target {
+        name: "npy",
+        run: run_npy,
+        inputs: || inputs(table_seeds(), NPY_TOKENS, npy_structured()),
+    });
+}
+
+#[test]
+fn fuzz_wav() {
+    assert_no_crash(&Target {
+        name: "wav",
+        run: run_wav,
+        inputs: || inputs(table_seeds(), WAV_TOKENS, wav_structured()),
+    });
+}
+
+#[test]
+fn fuzz_gzip() {
+    assert_no_crash(&Target {
+        name: "gzip",
+        run: run_gzip,
+        inputs: || {
+            let seeds: Vec<Vec<u8>> = table_seeds().iter().map(|s| gzip(s)).collect();
+            // structure: a compressed generated file, sometimes two members
+            let structured = (
+                prop_oneof![text_structured(), npy_structured(), wav_structured()],
+                any::<bool>(),
+            )
+                .prop_map(|(b, twice)| {
+                    let mut z = gzip(&b);
+                    if twice {
+                        z.extend(gzip(&b));
+                    }
+                    z
+                })
+                .boxed();
+            inputs(seeds, &["\u{1f}\u{8b}", "\u{0}"], structured)
+        },
+    });
+}
+
+#[test]
+fn fuzz_openfast_text() {
+    assert_no_crash(&Target {
+        name: "openfast-out",
+        run: run_openfast_text,
+        inputs: || {
+            let (text, _, _) = torque_seeds();
+            inputs(text, TEXT_TOKENS, text_structured())
+        },
+    });
+}
+
+#[test]
+fn fuzz_openfast_binary() {
+    assert_no_crash(&Target {
+        name: "openfast-outb",
+        run: run_openfast_binary,
+        inputs: || {
+            let (_, bin, _) = torque_seeds();
+            let seeds = bin.clone();
+            // structure: a valid file's header integers replaced
+            let structured = (
+                prop::sample::select(bin),
+                prop::collection::vec((0usize..64, prop::sample::select(INTERESTING_INTS)), 1..4),
+            )
+                .prop_map(|(mut b, edits)| {
+                    for (off, v) in edits {
+                        let off = off * 2;
+                        if off + 4 <= b.len() {
+                            b[off..off + 4].copy_from_slice(&(v as i32).to_le_bytes());
+                        }
+                    }
+                    b
+                })
+                .boxed();
+            inputs(
+                seeds,
+                &["\u{0}\u{0}", "\u{ff}\u{ff}\u{ff}\u{7f}"],
+                structured,
+            )
+        },
+    });
+}
+
+#[test]
+fn fuzz_torque_csv() {
+    assert_no_crash(&Target {
+        name: "torque-csv",
+        run: run_torque_csv,
+        inputs: || {
+            let (_, _, csv) = torque_seeds();
+            inputs(csv, TEXT_TOKENS, text_structured())
+        },
+    });
+}
+
+#[test]
+fn fuzz_calibration_json() {
+    assert_no_crash(&Target {
+        name: "calibration-json",
+        run: run_calibration,
+        inputs: || {
+            let seed = calibration_seed();
+            let seeds = vec![
+                serde_json::to_vec_pretty(&seed).unwrap(),
+                serde_json::to_vec(&seed).unwrap(),
+            ];
+            inputs(seeds, JSON_TOKENS, json_structured(seed))
+        },
+    });
+}
+
+#[test]
+fn fuzz_detect_summary_json() {
+    assert_no_crash(&Target {
+        name: "summary-json",
+        run: run_detect_summary,
+        inputs: || {
+            let seed = detect_summary_seed();
+            let seeds = vec![serde_json::to_vec_pretty(&seed).unwrap()];
+            inputs(seeds, JSON_TOKENS, json_structured(seed))
+        },
+    });
+}
+
+#[test]
+fn fuzz_evaluate_checkpoint() {
+    assert_no_crash(&Target {
+        name: "checkpoint-jsonl",
+        run: run_checkpoint,
+        inputs: || {
+            let line = serde_json::json!({"fingerprint": "fp", "outcome": {"seed": 1}});
+            let mut two = serde_json::to_vec(&line).unwrap();
+            two.push(b'\n');
+            two.extend(serde_json::to_vec(&line).unwrap());
+            inputs(vec![two], JSON_TOKENS, json_structured(line))
+        },
+    });
+}
+
+/// The harness finds what it must: a target that panics on a byte the
+/// mutations insert, and one whose message has two lines, both fail.
+#[test]
+fn the_harness_reports_panics_and_multi_line_messages() {
+    fn panics(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+        assert!(!b.contains(&b';'), "a semicolon");
+        Ok(())
+    }
+    fn two_lines(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+        if b.contains(&b'\n') {
+            return Err(("first line\nsecond line".into(), PathBuf::from("x")));
+        }
+        Ok(())
+    }
+    for (run, expected) in [
+        (panics as Run, "a semicolon"),
+        (two_lines, "control character"),
+    ] {
+        let report = fuzz(&Target {
+            name: "self-check",
+            run,
+            inputs: || inputs(table_seeds(), TEXT_TOKENS, text_structured()),
+        });
+        assert!(!report.crashes.is_empty());
+        assert!(
+            report.crashes[0].1.contains(expected),
+            "{}",
+            report.crashes[0].1
+        );
+    }
+}
+
+// ---------------------------------------------------------------- regressions
+// Every crash the targets found, kept as a test (input and what it must give).
+
+/// The message of a target's rejection of `bytes`, checked to be one sentence.
+fn rejection(run: Run, bytes: &[u8]) -> String {
+    let scratch = tempfile::tempdir().unwrap();
+    let t0 = Instant::now();
+    let (msg, path) = run(bytes, scratch.path()).expect_err("the input must be rejected");
+    assert!(t0.elapsed() < Duration::from_secs(1), "{:?}", t0.elapsed());
+    one_sentence(&msg, &path).unwrap();
+    msg
+}
+
+/// text: a quoted cell with tabs and a newline was quoted raw, so the
+/// message spanned lines; now control characters are escaped.
+#[test]
+fn regression_text_cell_with_control_characters() {
+    let msg = rejection(run_text, b"a,b\n\"x\ty\nz\",1\n");
+    assert_eq!(
+        msg,
+        "x.csv, line 2, column \"a\" (index 0): \"x\\ty\\nz\" is not a number"
+    );
+}
+
+/// text: a 300-digit cell made a 400-character message; cells are cut at 40
+/// characters.
+#[test]
+fn regression_text_long_cell() {
+    let long = format!("a\n-0.{}1 2\n", "0".repeat(300));
+    let msg = rejection(run_text, long.as_bytes());
+    assert_eq!(
+        msg,
+        format!(
+            "x.csv, line 2, column \"a\" (index 0): \"-0.{}…\" is not a number",
+            "0".repeat(37)
+        )
+    );
+}
+
+/// npy: npyz's header parse error is several lines (a caret diagram); the
+/// message keeps its first line.
+#[test]
+fn regression_npy_header_syntax_error() {
+    let bytes = npy_raw(
+        1,
+        "{'descr': '<f8', 'fortran_order': False, #shape': (2,), }",
+        &[0; 16],
+    );
+    let msg = rejection(run_npy, &bytes);
+    assert!(
+        msg.starts_with(
+            "x.npy is not a readable NPY file: bad header (could not parse Python expression"
+        ),
+        "{msg}"
+    );
+}
+
+/// OpenFAST text: a units cell holding DEL (0x7f) was shown raw.
+#[test]
+fn regression_openfast_text_control_character() {
+    let text = "header\n\nTime\tHSShftTq\n(s)\t(kN-m)\n0.0\t4\u{7f}0\n";
+    let msg = rejection(run_openfast_text, text.as_bytes());
+    assert!(
+        msg.ends_with("line 5 has a value '4\\u{7f}0' that is not a number"),
+        "{msg}"
+    );
+}
+
+/// torque CSV: a value with NUL bytes, and a 400-digit value.
+#[test]
+fn regression_torque_csv_values() {
+    let msg = rejection(run_torque_csv, b"Time,HSShftTq\n0,40\n0.05,40.\0\x002\n");
+    assert!(
+        msg.ends_with("line 3 has a value '40.\\u{0}\\u{0}2' that is not a number"),
+        "{msg}"
+    );
+    let long = format!("Time,HSShftTq\n0,4{}x\n", "0".repeat(400));
+    let msg = rejection(run_torque_csv, long.as_bytes());
+    assert!(
+        msg.ends_with(&format!(
+            "a value '4{}…' that is not a number",
+            "0".repeat(39)
+        )),
+        "{msg}"
+    );
+}
+
+/// OpenFAST binary: a channel count of 2³¹ − 1 in a 600-byte file made the
+/// reader allocate 16 GiB of scale factors (one execution took a minute);
+/// counts are now checked against the file's size first. Channel names with
+/// NUL bytes were shown raw.
+#[test]
+fn regression_openfast_binary_header_counts_and_names() {
+    let (_, bin, _) = torque_seeds();
+    // format 3 (float64 channels): id, channel count, step count at bytes 0, 2, 6
+    let mut b = bin[2].clone();
+    assert_eq!(i16::from_le_bytes([b[0], b[1]]), 3);
+    b[2..6].copy_from_slice(&i32::MAX.to_le_bytes());
+    let msg = rejection(run_openfast_binary, &b);
+    assert!(
+        msg.ends_with(&format!(
+            "the file is truncated or damaged: its header claims {} channels, more than its {} bytes can describe",
+            i32::MAX,
+            b.len()
+        )),
+        "{msg}"
+    );
+    // a time-step count that overflows the size computation
+    let mut b = bin[0].clone();
+    b[6..10].copy_from_slice(&i32::MAX.to_le_bytes());
+    let msg = rejection(run_openfast_binary, &b);
+    assert!(msg.contains("but its header announces"), "{msg}");
+    // a NUL in the torque channel's name
+    let mut b = bin[2].clone();
+    let at = b.windows(8).position(|w| w == b"HSShftTq").unwrap();
+    b[at] = 0;
+    b[at + 1] = 0;
+    let msg = rejection(run_openfast_binary, &b);
+    assert!(
+        msg.contains("(channels: \\u{0}\\u{0}ShftTq, Wind1VelX)"),
+        "{msg}"
+    );
+}
+
+/// npy: a shape whose product overflows 64 bits (2³² × 2³²) made npyz count
+/// 0 records, and the reader then sized its columns from the shape: a
+/// 32 GiB allocation that aborted the process. The shape is now checked
+/// against the values read; a structured array's record count likewise.
+#[test]
+fn regression_npy_shape_product_overflows() {
+    let bytes = npy_raw(
+        1,
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (4294967296, 4294967296), }",
+        &[],
+    );
+    let msg = rejection(run_npy, &bytes);
+    assert_eq!(
+        msg,
+        "x.npy is not a readable NPY file: its shape [4294967296, 4294967296] does not match the 0 values it holds"
+    );
+    let bytes = npy_raw(
+        1,
+        "{'descr': [('t', '<f8'), ('acc', '<f8')], 'fortran_order': False, 'shape': (4294967296, 4294967296), }",
+        &[],
+    );
+    let msg = rejection(run_npy, &bytes);
+    assert!(
+        msg.contains("more records than any file holds") || msg.contains("must be 1-D"),
+        "{msg}"
+    );
+    let bytes = npy_raw(
+        1,
+        "{'descr': [('t', '<f8'), ('acc', '<f8')], 'fortran_order': False, 'shape': (2305843009213693952,), }",
+        &[],
+    );
+    let msg = rejection(run_npy, &bytes);
+    assert!(msg.contains("more records than any file holds"), "{msg}");
+}
