@@ -29,7 +29,9 @@ for f in "${filter[@]}"; do
   GEARSCOPE_FUZZ_SECONDS="$seconds" GEARSCOPE_FUZZ_SEED="$seed" GEARSCOPE_FUZZ_KEEP_INPUT=1 \
     cargo test --release -q -p gearscope --test fuzz -- --test-threads 1 --nocapture "$f" \
     >"$log" 2>&1 || status=1
-  grep -E '^fuzz |^  |crashed' "$log" || true
+  # the report lines (a line may start with the test harness's "test X ... ")
+  grep -oE 'fuzz [a-z-]+: [0-9]+ executions, [0-9]+ crashes in [0-9.]+ s.*' "$log" || true
+  grep -E '^  |crashed [0-9]+ times' "$log" || true
   grep -E '^test result' "$log" || { tail -20 "$log"; status=1; }
 done
 # an input that aborted the process (it could not be reported) is kept

@@ -1354,3 +1354,16 @@ fn regression_npy_shape_product_overflows() {
     let msg = rejection(run_npy, &bytes);
     assert!(msg.contains("more records than any file holds"), "{msg}");
 }
+
+/// calibration JSON: `max_level` 18446744073709551615 in the configuration
+/// went unclamped through PyDMD's cap (compared as a negative i64) and the
+/// memory check collected 2⁶⁴ level widths: a capacity-overflow panic
+/// (`FUZZ_SECONDS=30 scripts/fuzz.sh`, seed 27). Now clamped like any deep
+/// level, with the usual warning at run time.
+#[test]
+fn regression_calibration_huge_max_level() {
+    let mut v = calibration_seed();
+    v["configuration"]["max_level"] = serde_json::json!(u64::MAX);
+    let scratch = tempfile::tempdir().unwrap();
+    run_calibration(&serde_json::to_vec(&v).unwrap(), scratch.path()).unwrap();
+}

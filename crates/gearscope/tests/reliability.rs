@@ -510,3 +510,32 @@ fn an_io_error_is_one_sentence_without_repetition() {
         "{err}"
     );
 }
+
+/// `--max-level 18446744073709551615` panicked (capacity overflow in the
+/// memory estimate: the level went unclamped through PyDMD's cap, compared
+/// as a negative i64); found by the calibration fuzz target. It is lowered
+/// like any too-deep level.
+#[test]
+fn a_huge_max_level_is_lowered_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = write_signal(dir.path(), 1000);
+    let out = dir.path().join("out");
+    let (ok, _, err) = run(&[
+        "detect",
+        input.to_str().unwrap(),
+        "--delay",
+        "200",
+        "--max-level",
+        "18446744073709551615",
+        "--no-figures",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        err.contains(
+            "warning: max_level 18446744073709551615 is too deep for 800 snapshots; lowered to 8"
+        ),
+        "{err}"
+    );
+}

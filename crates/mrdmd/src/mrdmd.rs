@@ -117,7 +117,9 @@ pub fn effective_max_level(n_snapshots: usize, requested: usize) -> Result<(usiz
             needed: 2,
         });
     }
-    if requested as i64 > cap {
+    // compared as usize: `requested as i64` is negative from 2^63 on, and a
+    // max_level of usize::MAX (a damaged calibration file) went unclamped
+    if requested > cap as usize {
         Ok((cap as usize, Some(requested)))
     } else {
         Ok((requested, None))

@@ -365,3 +365,31 @@ fn found_case_without_a_reproducible_answer() {
         "difference {e:e}, dense sensitivity {s:e}"
     );
 }
+
+/// A `max_level` of 2⁶³ or more was compared with PyDMD's cap as a negative
+/// `i64` and went unclamped; the memory estimate then collected 2⁶⁴ level
+/// widths (a capacity-overflow panic), found by the calibration-JSON fuzz
+/// target through a calibration file's `max_level`.
+#[test]
+fn a_huge_max_level_is_clamped() {
+    let cap = mrdmd::mrdmd::level_cap(100) as usize;
+    for requested in [usize::MAX, 1 << 63, (1 << 63) + 5, cap + 1] {
+        assert_eq!(
+            mrdmd::mrdmd::effective_max_level(100, requested).unwrap(),
+            (cap, Some(requested))
+        );
+    }
+    assert_eq!(
+        mrdmd::mrdmd::effective_max_level(100, cap).unwrap(),
+        (cap, None)
+    );
+    let est = mrdmd::estimate_peak_memory(
+        300,
+        200,
+        usize::MAX,
+        &Rank::OptimalHardThreshold,
+        ModeKind::Projected,
+        mrdmd::EngineKind::Dense,
+    );
+    assert!(est.is_ok(), "{est:?}");
+}
