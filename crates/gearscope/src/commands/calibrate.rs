@@ -102,8 +102,9 @@ pub fn expand_inputs(inputs: &[String]) -> anyhow::Result<Vec<PathBuf>> {
     Ok(out)
 }
 
-/// One healthy window's result.
-struct Healthy {
+/// One healthy window's result (its fields are this module's).
+#[derive(Debug)]
+pub struct Healthy {
     recording: String,
     window: usize,
     start: usize,
@@ -126,6 +127,9 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
             args.out.display()
         );
     }
+    // before any work: the calibration file's directory exists and no other
+    // run is writing the same file
+    let _lock = crate::out_lock::OutLock::acquire_file(&args.out)?;
     let paths = expand_inputs(&args.inputs)?;
     let preset = args.protocol.preset()?;
     let column = args.protocol.column_sel(preset.as_ref());
@@ -304,8 +308,8 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The windows of a `detect` summary.json.
-fn read_detect_summary(path: &Path) -> anyhow::Result<Vec<Healthy>> {
+/// The windows of a `detect` summary.json (an input of `calibrate`).
+pub fn read_detect_summary(path: &Path) -> anyhow::Result<Vec<Healthy>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let v: serde_json::Value = serde_json::from_str(&text)

@@ -37,19 +37,21 @@
 //!
 //! # Atomic writes
 //!
-//! Every writer writes a temporary file in the destination directory
-//! (`.<name>.tmp-<pid>-<n>`), flushes and syncs it, and renames it over the
-//! destination, so a reader sees either the old file or the complete new one,
-//! never a half-written file. On error the temporary file is removed.
+//! Every writer goes through [`atomic`]: a temporary file in the destination
+//! directory (`.<name>.<random>.gearscope-tmp`), flushed, synced and renamed
+//! over the destination, so a reader sees either the old file or the complete
+//! new one, never a half-written file. On error the temporary file is removed.
 //!
 //! # Files
 //! `columns.rs` (column selection), `text.rs` (CSV and whitespace text),
-//! `npy.rs`, `wav.rs`, `gzip.rs` (compressed inputs) and `write.rs` (atomic
-//! writes, the NPY/CSV/JSON writers, the output directory). This file holds
+//! `npy.rs`, `wav.rs`, `gzip.rs` (compressed inputs), `atomic.rs` (the one
+//! function that creates output files) and `write.rs` (the NPY/CSV/JSON
+//! writers, the output directory). This file holds
 //! the types and [`read_signal`] / [`read_table`], which recognise the format
 //! and hand the bytes to its reader; every public item of the submodules is
 //! re-exported here, so `crate::io::X` paths are unchanged.
 
+pub mod atomic;
 mod columns;
 mod gzip;
 mod npy;
@@ -61,11 +63,12 @@ use std::fmt;
 use std::fs;
 use std::path::{Path, PathBuf};
 
+pub use atomic::{write_atomic, write_atomic_with};
 pub use columns::ColumnSel;
 pub use gzip::MAX_DECOMPRESSED_BYTES;
 pub use write::{
-    ensure_out_dir, write_atomic, write_atomic_with, write_csv, write_json, write_npy_1d,
-    write_npy_2d, write_npy_columns,
+    ensure_out_dir, remove_previous, write_csv, write_json, write_npy_1d, write_npy_2d,
+    write_npy_columns,
 };
 
 /// The error of every fallible function of this crate's I/O and figure code.
@@ -210,6 +213,42 @@ pub enum IoError {
         /// What failed.
         reason: String,
     },
+}
+
+/// How a piece of an input file (a cell, a name, a unit) appears in an
+/// error message: control characters escaped and at most 40 characters
+/// (then `…`), so that the message stays one readable line whatever the
+/// file holds (found by the fuzz targets, issue 27).
+pub fn shown(s: &str) -> String {
+    shown_max(s, 40)
+}
+
+/// [`shown`] with at most `max` characters.
+pub fn shown_max(s: &str, max: usize) -> String {
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i == max {
+            out.push('…');
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// A list for an error message: the first 8 items joined with `, `, then
+/// `and N more`.
+pub fn shown_list<I: IntoIterator<Item = String>>(items: I) -> String {
+    let items: Vec<String> = items.into_iter().collect();
+    let mut s = items.iter().take(8).cloned().collect::<Vec<_>>().join(", ");
+    if items.len() > 8 {
+        s.push_str(&format!(" and {} more", items.len() - 8));
+    }
+    s
 }
 
 /// A file format accepted by [`read_signal`] / [`read_table`].
@@ -385,6 +424,14 @@ pub fn read_table(path: impl AsRef<Path>) -> Result<Table, IoError> {
             });
         }
     };
+    parse_table(path, bytes)
+}
+
+/// Reads every column of a file's content `bytes`, as [`read_table`] does
+/// after reading the file: `path` names the file in errors and its extension
+/// takes part in recognising the format. Never panics on any input (the
+/// fuzz targets in `crates/gearscope/tests/fuzz.rs` check it).
+pub fn parse_table(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
     let (bytes, ext_path) = if bytes.starts_with(&[0x1f, 0x8b]) {
         (gzip::gunzip(path, &bytes)?, path.with_extension(""))
     } else {
