@@ -217,3 +217,21 @@ fn quick_demo_writes_a_complete_page() {
     );
     assert!(std::fs::metadata(&shot).unwrap().len() > 20_000);
 }
+
+#[test]
+fn a_demo_that_will_not_fit_in_memory_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let run = Command::new(env!("CARGO_BIN_EXE_gearscope"))
+        .args(["demo", "--quick", "--memory-budget", "1M", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    assert!(
+        stderr.contains("more than the memory budget of 1.00 MiB (--memory-budget;"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "nothing may be written");
+}

@@ -185,3 +185,54 @@ fn bad_arguments_get_one_sentence() {
         "a failed evaluation left an output directory"
     );
 }
+
+#[test]
+fn an_evaluation_that_will_not_fit_in_memory_is_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ev");
+    let out_s = out.to_str().unwrap();
+    let base = [
+        "evaluate",
+        "--seeds",
+        "1",
+        "--calibration-seeds",
+        "1",
+        "--far",
+        "0.5",
+        "--excitations",
+        "1",
+        "--winds",
+        "13",
+        "--severities",
+        "0.13",
+        "--methods",
+        "mrdmd",
+        "--decimate",
+        "1",
+        "--out",
+        out_s,
+    ];
+    // one thread: the whole budget for the one recording at a time
+    let mut args = base.to_vec();
+    args.extend(["--threads", "1", "--memory-budget", "100M"]);
+    let (ok, _, stderr) = run(&args);
+    assert!(!ok);
+    let line = stderr.trim();
+    assert_eq!(line.lines().count(), 1, "{stderr}");
+    assert!(
+        line.contains("more than the memory budget of 100.0 MiB (--memory-budget;"),
+        "{line}"
+    );
+    assert!(!out.exists(), "nothing may be written: {}", out.display());
+    // two threads share it: the sentence says so
+    let mut args = base.to_vec();
+    args.extend(["--threads", "2", "--memory-budget", "200M"]);
+    let (ok, _, stderr) = run(&args);
+    assert!(!ok);
+    assert!(
+        stderr.contains("with 2 worker threads the budget is shared by 2 recordings")
+            && stderr.contains("more than the memory budget of 100.0 MiB"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
+}

@@ -79,6 +79,12 @@ pub struct EvaluateArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Memory budget for the mrDMD fits running at once (e.g. 2G, 512M;
+    /// default: GEARSCOPE_MEMORY_BUDGET, else the available memory), shared
+    /// by the worker threads; the evaluation is refused before any work
+    /// when one recording's estimated peak exceeds its share.
+    #[arg(long)]
+    pub memory_budget: Option<String>,
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
@@ -170,6 +176,29 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
             })?
         }
     };
+    // the memory estimate of one recording before any work: the worker
+    // threads fit one recording each at once, so they share the budget
+    if cfg.methods.contains(&Method::Mrdmd) {
+        let c = cfg.mrdmd_configuration();
+        let jobs = args
+            .threads
+            .unwrap_or_else(rayon::current_num_threads)
+            .max(1);
+        let share = match crate::memory::budget(args.memory_budget.as_deref())? {
+            Some(b) if jobs > 1 => Some(format!("{}", (b / jobs as f64).floor())),
+            _ => args.memory_budget.clone(),
+        };
+        crate::memory::check_detect(c.samples, &cfg.detect, &cfg.engine, share.as_deref())
+            .map_err(|e| {
+                if jobs > 1 {
+                    e.context(format!(
+                        "with {jobs} worker threads the budget is shared by {jobs} recordings (fewer with --threads)"
+                    ))
+                } else {
+                    e
+                }
+            })?;
+    }
     io::ensure_out_dir(&args.out)?;
     let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
     // the checkpoint: every outcome is appended as it is computed, and a

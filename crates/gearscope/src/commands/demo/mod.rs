@@ -84,6 +84,11 @@ pub struct DemoArgs {
     /// Without it the paper configuration runs on the hankel engine (9 paper-scale mrDMD runs: 41 min measured on 2 shared cores).
     #[arg(long)]
     pub quick: bool,
+    /// Memory budget for the mrDMD fits (e.g. 2G, 512M; default:
+    /// GEARSCOPE_MEMORY_BUDGET, else the available memory); the demo is
+    /// refused before any work when a fit's estimated peak exceeds it.
+    #[arg(long)]
+    pub memory_budget: Option<String>,
 }
 
 /// The load whose runs the modal analysis (figures 19, 25, 26) studies, as the paper (§4.2).
@@ -127,6 +132,18 @@ pub fn run(args: DemoArgs) -> anyhow::Result<()> {
     let cfg = DemoConfig::choose(args.quick);
     let engine = engines::by_name(cfg.engine)
         .ok_or_else(|| anyhow!("the mrDMD engine {} is not available", cfg.engine))?;
+    // the memory estimate of one fit before any work (the fits run one
+    // after another)
+    crate::memory::check_detect(
+        cfg.window,
+        &crate::pipeline::DetectOptions {
+            delay: Some(cfg.delay),
+            max_level: cfg.max_level,
+            ..crate::pipeline::DetectOptions::default()
+        },
+        cfg.engine,
+        args.memory_budget.as_deref(),
+    )?;
     io::ensure_out_dir(&args.out)?;
     let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
     let out = &args.out;
