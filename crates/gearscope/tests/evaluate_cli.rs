@@ -191,24 +191,17 @@ fn an_evaluation_that_will_not_fit_in_memory_is_refused_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("ev");
     let out_s = out.to_str().unwrap();
+    // the tiny protocol above at full rate, the mrDMD only
     let base = [
         "evaluate",
-        "--seeds",
-        "1",
-        "--calibration-seeds",
-        "1",
-        "--far",
-        "0.5",
-        "--excitations",
-        "1",
-        "--winds",
-        "13",
-        "--severities",
-        "0.13",
-        "--methods",
-        "mrdmd",
-        "--decimate",
-        "1",
+        "--seeds=1",
+        "--calibration-seeds=1",
+        "--far=0.5",
+        "--excitations=1",
+        "--winds=13",
+        "--severities=0.13",
+        "--methods=mrdmd",
+        "--decimate=1",
         "--out",
         out_s,
     ];

@@ -60,6 +60,19 @@ pub(super) fn gram_eigenvalue_error(lambda1: f64, removed: f64, nx: usize) -> f6
     GRAM_ERROR_FACTOR * f64::EPSILON * (nx as f64).sqrt() * (lambda1.max(0.0) + removed.max(0.0))
 }
 
+/// The least and largest rank the optimal hard threshold can choose for
+/// singular values known only to lie within `[lo_i, hi_i]`: the threshold
+/// `ω(β) median(σ)` lies between those of `lo` and `hi`, so at least the
+/// `lo` above the larger one and at most the `hi` above the smaller one are
+/// retained (never fewer than 1, as the rule).
+pub(super) fn oht_bracket(lo: &[f64], hi: &[f64], rows: usize, cols: usize) -> (usize, usize) {
+    let tau_lo = crate::rank::optimal_hard_threshold(lo, rows, cols);
+    let tau_hi = crate::rank::optimal_hard_threshold(hi, rows, cols);
+    let r_min = lo.iter().filter(|&&s| s > tau_hi).count().max(1);
+    let r_max = hi.iter().filter(|&&s| s > tau_lo).count().max(1);
+    (r_min, r_max)
+}
+
 /// Whether the rank rule gives the same rank for every spectrum within
 /// `±delta` of the Gram's eigenvalues `vals` (non-increasing), and the
 /// retained `chosen` ones stay above `delta` (no retained singular value
@@ -80,10 +93,7 @@ pub(super) fn rank_is_resolved(
     let hi: Vec<f64> = vals.iter().map(|&l| (l + delta).max(0.0).sqrt()).collect();
     match *rule {
         Rank::OptimalHardThreshold => {
-            let tau_lo = crate::rank::optimal_hard_threshold(&lo, rows, cols);
-            let tau_hi = crate::rank::optimal_hard_threshold(&hi, rows, cols);
-            let r_min = lo.iter().filter(|&&s| s > tau_hi).count().max(1);
-            let r_max = hi.iter().filter(|&&s| s > tau_lo).count().max(1);
+            let (r_min, r_max) = oht_bracket(&lo, &hi, rows, cols);
             r_min == r_max
         }
         Rank::Energy(f) => {

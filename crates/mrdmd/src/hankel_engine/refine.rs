@@ -184,10 +184,7 @@ pub(super) fn rank_with_errors(
         .collect();
     match *rule {
         Rank::OptimalHardThreshold => {
-            let tau_lo = crate::rank::optimal_hard_threshold(&lo, rows, cols);
-            let tau_hi = crate::rank::optimal_hard_threshold(&hi, rows, cols);
-            let r_min = lo.iter().filter(|&&s| s > tau_hi).count().max(1);
-            let r_max = hi.iter().filter(|&&s| s > tau_lo).count().max(1);
+            let (r_min, r_max) = super::acceptance::oht_bracket(&lo, &hi, rows, cols);
             (r_min == r_max && r_min == r).then_some(r)
         }
         Rank::Fixed(_) => Some(r),
