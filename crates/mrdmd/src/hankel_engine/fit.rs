@@ -125,8 +125,10 @@ pub(super) fn slow_indices(eigenvalues: &[c64], max_cycles: f64, len: usize) -> 
         .collect()
 }
 
-/// Fits the DMD of one bin: from its Gram ([`solve_by_gram`]), or from its
-/// explicit data where the Gram does not resolve the answer
+/// Fits the DMD of one bin: from its Gram ([`solve_by_gram`]), below the
+/// Gram's leading directions from the deflated Gram where the Gram does not
+/// resolve the rank or the slow-mode boundary ([`super::refine`]), or from
+/// its explicit data where neither resolves the answer
 /// ([`solve_explicit`]).
 pub(super) fn fit_bin(
     ops: &HankelOps,
@@ -178,6 +180,7 @@ pub(super) fn fit_bin(
                 (level, index),
                 (mode, beside),
                 &trace,
+                false,
             )?,
         };
         // a cancelled speculative fit ends here (as a bin without modes, which
@@ -201,41 +204,92 @@ pub(super) fn fit_bin(
                 Some(delta) => {
                     let check = (delta, force > Force::No);
                     match gram_slow_error(ops, corr, &data, options, &solved, check) {
-                    SlowCheck::Resolved(e) => {
-                        slow_error = e;
-                        let fit = if solved.deflation.is_some() {
-                            Fit::Deflated
-                        } else {
-                            Fit::Gram
-                        };
-                        (solved, fit)
-                    }
-                    SlowCheck::Boundary => (
-                        explicit("an eigenvalue of Ã is within the Gram's error of the slow-mode boundary")?,
-                        Fit::ExplicitData,
-                    ),
-                    SlowCheck::TooLarge
-                        if force == Force::Explicit
-                            || solved.deflation.is_some()
-                            || !subspace_refit_pays(len, solved.sigma.len()) =>
-                    {
-                        (
-                            explicit("the Gram does not resolve the slow modes")?,
-                            Fit::ExplicitData,
-                        )
-                    }
-                    SlowCheck::TooLarge => {
-                        let refined = confirm_in_gram_subspace(ops, corr, &data, options, &solved);
-                        trace.mark("refit in the Gram's subspace");
-                        match refined {
+                        SlowCheck::Resolved(e) => {
+                            slow_error = e;
+                            let fit = if solved.deflation.is_some() {
+                                Fit::Deflated
+                            } else {
+                                Fit::Gram
+                            };
+                            (solved, fit)
+                        }
+                        SlowCheck::Boundary => {
+                            // first the deflated Gram, whose error below the
+                            // Gram's leading directions is far smaller
+                            let why = "an eigenvalue of Ã is within the Gram's error of the slow-mode boundary";
+                            let refit = if solved.deflation.is_none() && force == Force::No {
+                                if let Beside::Speculative(flag) = beside {
+                                    // as in `solve_by_gram`: not beside another fit
+                                    flag.store(true, std::sync::atomic::Ordering::Relaxed);
+                                    None
+                                } else {
+                                    if trace_on() {
+                                        eprintln!("mrdmd trace: level {level} bin {index}: {why}; refit from the deflated Gram");
+                                    }
+                                    solve_by_gram(
+                                        ops,
+                                        corr,
+                                        &data,
+                                        options,
+                                        (level, index),
+                                        (mode, Beside::Nothing),
+                                        &trace,
+                                        true,
+                                    )?
+                                    .filter(|s| s.deflation.is_some())
+                                    .and_then(|s| {
+                                        let delta = s.gram_error?;
+                                        match gram_slow_error(
+                                            ops,
+                                            corr,
+                                            &data,
+                                            options,
+                                            &s,
+                                            (delta, false),
+                                        ) {
+                                            SlowCheck::Resolved(e) => Some((s, e)),
+                                            _ => None,
+                                        }
+                                    })
+                                }
+                            } else {
+                                None
+                            };
+                            match refit {
+                                _ if beside.cancelled() => (
+                                    Solved::without_modes(Mat::zeros(nx, 0), Vec::new(), Some(0.0)),
+                                    Fit::Gram,
+                                ),
+                                Some((s, e)) => {
+                                    slow_error = e;
+                                    (s, Fit::Deflated)
+                                }
+                                None => (explicit(why)?, Fit::ExplicitData),
+                            }
+                        }
+                        SlowCheck::TooLarge
+                            if force == Force::Explicit
+                                || solved.deflation.is_some()
+                                || !subspace_refit_pays(len, solved.sigma.len()) =>
+                        {
+                            (
+                                explicit("the Gram does not resolve the slow modes")?,
+                                Fit::ExplicitData,
+                            )
+                        }
+                        SlowCheck::TooLarge => {
+                            let refined =
+                                confirm_in_gram_subspace(ops, corr, &data, options, &solved);
+                            trace.mark("refit in the Gram's subspace");
+                            match refined {
                             Some(refit) => (refit, Fit::Refined),
                             None => (
                                 explicit("the refit in the Gram's subspace does not confirm the slow modes")?,
                                 Fit::ExplicitData,
                             ),
                         }
+                        }
                     }
-                }
                 }
             },
         }

@@ -192,6 +192,7 @@ pub(super) fn solve_by_gram(
     (level, index): (usize, usize),
     (mode, beside): (HankelMode, Beside<'_>),
     trace: &Trace,
+    force_deflate: bool,
 ) -> Result<Option<Solved>> {
     let rows = ops.d + 1;
     let nx = data.len - 1;
@@ -237,7 +238,10 @@ pub(super) fn solve_by_gram(
                 next_eigenvalue = vals.get(chosen).map_or(0.0, |l| l.max(0.0));
                 let delta = gram_eigenvalue_error(vals[0], removed, nx);
                 resolution = Some(delta);
-                resolved = rank_is_resolved(&rank_rule, vals, rows, nx, delta, chosen);
+                // `force_deflate`: a Gram fit whose slow modes the Gram does
+                // not resolve, refitted from the deflated Gram (`fit_bin`)
+                resolved =
+                    !force_deflate && rank_is_resolved(&rank_rule, vals, rows, nx, delta, chosen);
                 if resolved {
                     chosen
                 } else {
