@@ -14,22 +14,8 @@ use mrdmd::{
     c64, DenseEngine, Fit, HankelEngine, ModeKind, MrdmdOptions, Rank, Request, TimeDelayMrdmd,
 };
 
-/// SplitMix64 with Box–Muller: a seeded Gaussian stream.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-    }
-}
+mod common;
+use common::Rng;
 
 fn damped_sinusoids(n: usize, seed: u64) -> Vec<f64> {
     let mut rng = Rng(seed);

@@ -257,38 +257,49 @@ pub(super) struct Deflation {
 }
 
 impl Deflation {
+    /// `Σ_l x_l / σ_l` over the Gram directions.
+    fn s_over(&self, x: &[f64], sigma: &[f64]) -> f64 {
+        (0..self.k).map(|l| x[l] / sigma[l]).sum()
+    }
+
+    /// `Σ_l x_l / σ_l` over the deflated directions.
+    fn w_over(&self, x: &[f64], sigma: &[f64]) -> f64 {
+        (self.k..sigma.len()).map(|l| x[l] / sigma[l]).sum()
+    }
+
+    /// The terms across the two parts, `ζ/σ_w + h_w/(σ_s σ_w)`, summed
+    /// against `a` and `b` both ways.
+    fn mixed(&self, a: &[f64], b: &[f64], sigma: &[f64]) -> f64 {
+        let k = self.k;
+        let s_sum = |x: &[f64]| (0..k).map(|l| x[l]).sum::<f64>();
+        let w_h = |x: &[f64]| {
+            (k..sigma.len())
+                .map(|l| x[l] * self.h[l - k] / sigma[l])
+                .sum::<f64>()
+        };
+        self.zeta * (s_sum(a) * self.w_over(b, sigma) + self.w_over(a, sigma) * s_sum(b))
+            + self.s_over(a, sigma) * w_h(b)
+            + w_h(a) * self.s_over(b, sigma)
+    }
+
     /// `Σ_lm a_l b_m e_lm` for non-negative `a`, `b` (length `r`).
     pub fn bilinear(&self, a: &[f64], b: &[f64], sigma: &[f64]) -> f64 {
-        let (k, r) = (self.k, sigma.len());
-        let s_over = |x: &[f64]| (0..k).map(|l| x[l] / sigma[l]).sum::<f64>();
-        let s_sum = |x: &[f64]| (0..k).map(|l| x[l]).sum::<f64>();
-        let w_over = |x: &[f64]| (k..r).map(|l| x[l] / sigma[l]).sum::<f64>();
-        let w_h = |x: &[f64]| (k..r).map(|l| x[l] * self.h[l - k] / sigma[l]).sum::<f64>();
-        self.delta * s_over(a) * s_over(b)
-            + self.delta2 * w_over(a) * w_over(b)
-            + self.zeta * (s_sum(a) * w_over(b) + w_over(a) * s_sum(b))
-            + s_over(a) * w_h(b)
-            + w_h(a) * s_over(b)
+        self.delta * self.s_over(a, sigma) * self.s_over(b, sigma)
+            + self.delta2 * self.w_over(a, sigma) * self.w_over(b, sigma)
+            + self.mixed(a, b, sigma)
     }
 
     /// `Σ_l a_l b_l e_ll` plus the mixed terms of [`Deflation::bilinear`]:
     /// the amplitudes' bound (their coefficients carry the triplets' own
     /// errors `e_ll`, and the coupling's between the two parts).
     pub fn diagonal_and_mixed(&self, a: &[f64], b: &[f64], sigma: &[f64]) -> f64 {
-        let (k, r) = (self.k, sigma.len());
-        let diag: f64 = (0..r)
+        let diag: f64 = (0..sigma.len())
             .map(|l| {
-                let e = if l < k { self.delta } else { self.delta2 };
+                let e = if l < self.k { self.delta } else { self.delta2 };
                 e * a[l] * b[l] / (sigma[l] * sigma[l])
             })
             .sum();
-        let s_over = |x: &[f64]| (0..k).map(|l| x[l] / sigma[l]).sum::<f64>();
-        let s_sum = |x: &[f64]| (0..k).map(|l| x[l]).sum::<f64>();
-        let w_over = |x: &[f64]| (k..r).map(|l| x[l] / sigma[l]).sum::<f64>();
-        let w_h = |x: &[f64]| (k..r).map(|l| x[l] * self.h[l - k] / sigma[l]).sum::<f64>();
-        diag + self.zeta * (s_sum(a) * w_over(b) + w_over(a) * s_sum(b))
-            + s_over(a) * w_h(b)
-            + w_h(a) * s_over(b)
+        diag + self.mixed(a, b, sigma)
     }
 }
 
@@ -590,6 +601,43 @@ mod tests {
             }
         }
         assert!(decided > 10 && undecided > 10, "{decided} / {undecided}");
+    }
+
+    #[test]
+    fn error_model_sums_are_the_entrywise_bounds_summed() {
+        let model = Deflation {
+            k: 2,
+            delta: 1e-7,
+            delta2: 1e-11,
+            zeta: 1e-10,
+            h: vec![3e-9, 1e-7, 2e-12],
+        };
+        let sigma = [40.0, 9.0, 0.3, 0.1, 0.02];
+        let a = [0.5, 0.1, 0.7, 0.2, 0.4];
+        let b = [0.3, 0.9, 0.1, 0.6, 0.2];
+        // e_lm written out entry by entry
+        let e = |l: usize, m: usize| {
+            let (sl, sm) = (sigma[l], sigma[m]);
+            match (l < 2, m < 2) {
+                (true, true) => model.delta / (sl * sm),
+                (false, false) => model.delta2 / (sl * sm),
+                (true, false) => model.zeta / sm + model.h[m - 2] / (sl * sm),
+                (false, true) => model.zeta / sl + model.h[l - 2] / (sl * sm),
+            }
+        };
+        let mut full = 0.0;
+        let mut diag = 0.0;
+        for l in 0..5 {
+            for m in 0..5 {
+                full += a[l] * b[m] * e(l, m);
+                if l == m || (l < 2) != (m < 2) {
+                    diag += a[l] * b[m] * e(l, m);
+                }
+            }
+        }
+        let rel = |x: f64, y: f64| (x - y).abs() / y;
+        assert!(rel(model.bilinear(&a, &b, &sigma), full) < 1e-12);
+        assert!(rel(model.diagonal_and_mixed(&a, &b, &sigma), diag) < 1e-12);
     }
 
     #[test]
