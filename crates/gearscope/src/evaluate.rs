@@ -191,6 +191,17 @@ pub struct Outcome {
     pub indicators: Vec<Indicator>,
     /// Wall time of the analysis (simulation included), seconds.
     pub seconds: f64,
+    /// CPU time of the analysis (simulation included, all threads),
+    /// seconds; recorded only when the evaluation runs one recording at a
+    /// time (`--threads 1`), where the process's CPU time is this
+    /// recording's ([`crate::resources`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_seconds: Option<f64>,
+    /// Peak resident memory of the analysis, bytes; recorded, like
+    /// [`cpu_seconds`](Self::cpu_seconds), only one recording at a time
+    /// (the process's peak is reset before each recording).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_rss_bytes: Option<u64>,
 }
 
 /// All recordings of `cfg`, calibration first.
@@ -248,6 +259,11 @@ pub fn analyse_methods(
     methods: &[Method],
     engine: &dyn TimeDelayMrdmd,
 ) -> anyhow::Result<Outcome> {
+    // one recording at a time: the process's CPU time and peak memory are
+    // this recording's
+    let alone = rayon::current_num_threads() == 1;
+    let peak_reset = alone && crate::resources::reset_peak_rss();
+    let cpu0 = crate::resources::cpu_seconds().filter(|_| alone);
     let t0 = Instant::now();
     let out = rec.scenario()?.run()?;
     let step = cfg.decimate.max(1);
@@ -272,10 +288,13 @@ pub fn analyse_methods(
         };
         indicators.push(ind);
     }
+    let seconds = t0.elapsed().as_secs_f64();
     Ok(Outcome {
         recording: rec.clone(),
         indicators,
-        seconds: t0.elapsed().as_secs_f64(),
+        seconds,
+        cpu_seconds: cpu0.and_then(|c0| Some(crate::resources::cpu_seconds()? - c0)),
+        peak_rss_bytes: crate::resources::peak_rss().filter(|_| peak_reset),
     })
 }
 
@@ -538,9 +557,9 @@ pub fn run(
     let all: Vec<anyhow::Result<Outcome>> = recs
         .par_iter()
         .map(|r| {
-            let known: Vec<Indicator> = reuse
+            let earlier: Vec<&Outcome> = reuse.iter().filter(|o| &o.recording == r).collect();
+            let known: Vec<Indicator> = earlier
                 .iter()
-                .filter(|o| &o.recording == r)
                 .flat_map(|o| o.indicators.iter())
                 .filter(|i| cfg.methods.contains(&i.method))
                 .cloned()
@@ -552,10 +571,14 @@ pub fn run(
                 .filter(|m| !known.iter().any(|i| i.method == *m))
                 .collect();
             let o = if missing.is_empty() {
+                // every method's indicator is from earlier runs: so is the
+                // cost (summed over them; the peak is the largest)
                 Ok(Outcome {
                     recording: r.clone(),
                     indicators: Vec::new(),
-                    seconds: 0.0,
+                    seconds: earlier.iter().map(|o| o.seconds).sum(),
+                    cpu_seconds: earlier.iter().map(|o| o.cpu_seconds).sum(),
+                    peak_rss_bytes: earlier.iter().map(|o| o.peak_rss_bytes).max().flatten(),
                 })
             } else {
                 let o = analyse_methods(r, cfg, &missing, engine);
@@ -692,6 +715,72 @@ pub fn markdown_scenarios(ev: &Evaluation) -> String {
             ));
         }
         s.push('\n');
+    }
+    s
+}
+
+/// The `q`-quantile (`0 ≤ q ≤ 1`) of `v` by the nearest rank
+/// (`⌈q n⌉`-th smallest; the largest for `q = 1`); `None` when empty.
+fn nearest_rank(v: &mut [f64], q: f64) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let k = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    Some(v[k - 1])
+}
+
+/// What the recordings cost, per wind speed and role, as Markdown: wall
+/// time, CPU time and peak resident memory, each as median / 90th
+/// percentile (nearest rank) / worst over the recordings that have it
+/// (CPU and memory are recorded only one recording at a time,
+/// [`Outcome::cpu_seconds`]). The population benchmark of the engine at the
+/// evaluation's scale.
+pub fn markdown_cost(outcomes: &[Outcome]) -> String {
+    let mut groups: BTreeMap<(u64, u8), Vec<&Outcome>> = BTreeMap::new();
+    for o in outcomes {
+        let role = match o.recording.role {
+            Role::Calibration => 0,
+            Role::Healthy => 1,
+            Role::Cracked => 2,
+        };
+        groups
+            .entry(((o.recording.wind * 1000.0).round() as u64, role))
+            .or_default()
+            .push(o);
+    }
+    let three = |mut v: Vec<f64>, unit: &dyn Fn(f64) -> String| -> String {
+        let n = v.len();
+        match (
+            nearest_rank(&mut v, 0.5),
+            nearest_rank(&mut v, 0.9),
+            nearest_rank(&mut v, 1.0),
+        ) {
+            (Some(a), Some(b), Some(c)) => format!("{} / {} / {} ({n})", unit(a), unit(b), unit(c)),
+            _ => "–".to_string(),
+        }
+    };
+    let secs = |x: f64| format!("{x:.0} s");
+    let gb = |x: f64| format!("{:.2} GB", x / 1e9);
+    let mut s = String::from(
+        "| wind | role | recordings | wall time (median / p90 / worst) | CPU time | peak memory |\n|---|---|---|---|---|---|\n",
+    );
+    for ((w, role), os) in &groups {
+        let role = ["calibration (healthy)", "healthy", "cracked"][*role as usize];
+        s.push_str(&format!(
+            "| {} m/s | {role} | {} | {} | {} | {} |\n",
+            *w as f64 / 1000.0,
+            os.len(),
+            three(os.iter().map(|o| o.seconds).collect(), &secs),
+            three(os.iter().filter_map(|o| o.cpu_seconds).collect(), &secs),
+            three(
+                os.iter()
+                    .filter_map(|o| o.peak_rss_bytes)
+                    .map(|b| b as f64)
+                    .collect(),
+                &gb
+            ),
+        ));
     }
     s
 }
@@ -839,7 +928,37 @@ mod tests {
                 features: BTreeMap::new(),
             }],
             seconds: 1.0,
+            cpu_seconds: None,
+            peak_rss_bytes: None,
         }
+    }
+
+    #[test]
+    fn cost_table_gives_median_p90_and_worst_per_group() {
+        let mut outs: Vec<Outcome> = (0..10)
+            .map(|i| {
+                let mut o = fake(1, 5.0, Role::Healthy, None, i, 1.0, 0.0);
+                o.seconds = (i + 1) as f64 * 10.0;
+                o.cpu_seconds = Some((i + 1) as f64);
+                o.peak_rss_bytes = Some((i + 1) * 1_000_000_000);
+                o
+            })
+            .collect();
+        let mut cracked = fake(1, 13.0, Role::Cracked, Some(0.13), 0, 1.0, 0.0);
+        cracked.seconds = 7.0;
+        outs.push(cracked);
+        let t = markdown_cost(&outs);
+        assert!(
+            t.contains("| 5 m/s | healthy | 10 | 50 s / 90 s / 100 s (10) | 5 s / 9 s / 10 s (10) | 5.00 GB / 9.00 GB / 10.00 GB (10) |"),
+            "{t}"
+        );
+        // no CPU or memory figures recorded: a dash, not zeros
+        assert!(
+            t.contains("| 13 m/s | cracked | 1 | 7 s / 7 s / 7 s (1) | – | – |"),
+            "{t}"
+        );
+        assert_eq!(nearest_rank(&mut [], 0.5), None);
+        assert_eq!(nearest_rank(&mut [3.0, 1.0, 2.0], 0.5), Some(2.0));
     }
 
     #[test]

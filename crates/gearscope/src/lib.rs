@@ -18,3 +18,4 @@ pub mod progress;
 pub mod protocol;
 pub mod recording;
 pub mod report;
+pub mod resources;

@@ -54,6 +54,10 @@ fn a_tiny_evaluation_writes_every_output_and_reuses_its_outcomes() {
     assert_eq!(ev["thresholds"]["e1-w13"].as_array().unwrap().len(), 2);
     let csv = std::fs::read_to_string(out.join("indices.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 3 * 2);
+    // several recordings at once (default threads, on a machine with more
+    // than one core): no per-recording CPU time or peak memory
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(table.contains("## Cost per recording"), "{table}");
 
     // a calibration written by evaluate is accepted by detect --calibration
     let cal = out.join("calibration-mrdmd.json");
@@ -129,17 +133,54 @@ fn a_tiny_evaluation_writes_every_output_and_reuses_its_outcomes() {
     .unwrap();
     let mut args: Vec<&str> = common.to_vec();
     args.extend(["--methods", "mrdmd", "--out", out3.to_str().unwrap()]);
+    args.extend(["--threads", "1"]);
     let (ok, _, stderr) = run(&args);
     assert!(ok, "{stderr}");
     assert!(stderr.contains("resuming from"), "{stderr}");
+    // one recording at a time: the recomputed ones have their CPU time and
+    // peak memory (the resumed one keeps what its checkpoint line had: none)
+    let costs: Vec<(String, String)> = std::fs::read_to_string(out3.join("indices.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[10].to_string(), f[11].to_string())
+        })
+        .collect();
+    assert_eq!(
+        costs
+            .iter()
+            .filter(|(c, m)| c.is_empty() && m.is_empty())
+            .count(),
+        1,
+        "{costs:?}"
+    );
+    for (cpu, peak) in costs.iter().filter(|(c, _)| !c.is_empty()) {
+        assert!(cpu.parse::<f64>().unwrap() >= 0.0, "{cpu}");
+        assert!(peak.parse::<u64>().unwrap() > 1_000_000, "{peak}");
+    }
     assert!(stderr.contains("1 outcomes (2 lines"), "{stderr}");
     let csv3 = std::fs::read_to_string(out3.join("indices.csv")).unwrap();
     let mrdmd3 = pick(&csv3, "mrdmd");
     assert!(mrdmd3.contains(&"12345.5".to_string()), "{csv3}");
     assert!(!mrdmd3.contains(&"999".to_string()), "{csv3}");
-    // the other recordings were computed afresh, with the same numbers as before
-    let fresh: Vec<_> = pick(&csv, "mrdmd").into_iter().skip(1).collect();
-    assert_eq!(mrdmd3.into_iter().skip(1).collect::<Vec<_>>(), fresh);
+    // the other recordings were computed afresh, with the same numbers as
+    // before to 1e-12 (this run has one thread, the first had all cores:
+    // docs/reliability.md, "Determinism")
+    let fresh: Vec<f64> = pick(&csv, "mrdmd")
+        .iter()
+        .skip(1)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let again: Vec<f64> = mrdmd3.iter().skip(1).map(|v| v.parse().unwrap()).collect();
+    assert_eq!(again.len(), fresh.len());
+    for (a, b) in again.iter().zip(&fresh) {
+        assert!(
+            (a - b).abs() <= 1e-12 * b.abs(),
+            "{again:?} against {fresh:?}"
+        );
+    }
     assert!(!out3.join("outcomes.partial.jsonl").exists());
 }
 

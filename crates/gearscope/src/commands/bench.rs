@@ -113,24 +113,6 @@ fn engine(name: &str) -> anyhow::Result<Box<dyn TimeDelayMrdmd>> {
     })
 }
 
-/// Peak resident set size of this process in bytes (Linux `VmHWM`).
-fn peak_rss() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
-}
-
-/// User + system CPU time of this process in seconds (Linux
-/// `/proc/self/stat`, 100 ticks per second), all threads.
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    let rest = stat.rsplit_once(')')?.1;
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
-}
-
 fn write_f64(path: &PathBuf, v: &[f64]) -> anyhow::Result<()> {
     let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
     Ok(crate::io::write_atomic(path, &bytes)?)
@@ -161,11 +143,11 @@ fn child(args: &[String], rank: Rank) -> anyhow::Result<()> {
         max_level,
         max_cycles: 1.0,
     };
-    let cpu0 = cpu_seconds().unwrap_or(f64::NAN);
+    let cpu0 = crate::resources::cpu_seconds().unwrap_or(f64::NAN);
     let t = Instant::now();
     let dec = eng.decompose(&y, delay, &opts, &Request::default())?;
     let secs = t.elapsed().as_secs_f64();
-    let cpu = cpu_seconds().unwrap_or(f64::NAN) - cpu0;
+    let cpu = crate::resources::cpu_seconds().unwrap_or(f64::NAN) - cpu0;
     write_f64(
         &PathBuf::from(out),
         dec.residual(0).expect("r_0 was requested"),
@@ -177,7 +159,7 @@ fn child(args: &[String], rank: Rank) -> anyhow::Result<()> {
         .collect();
     println!(
         "{secs} {} {cpu} {}",
-        peak_rss().unwrap_or(0),
+        crate::resources::peak_rss().unwrap_or(0),
         ranks.join(",")
     );
     Ok(())

@@ -304,13 +304,13 @@ fn write_outputs(args: &EvaluateArgs, ev: &Evaluation, outcomes: &[Outcome]) -> 
     io::remove_previous(&out.join("evaluation.json"))?;
     // indices.csv
     let mut csv = String::from(
-        "excitation,wind,severity,seed,role,method,damage_index,location_deg,events,seconds\n",
+        "excitation,wind,severity,seed,role,method,damage_index,location_deg,events,seconds,cpu_seconds,peak_rss_bytes\n",
     );
     for o in outcomes {
         let r = &o.recording;
         for i in &o.indicators {
             csv.push_str(&format!(
-                "{},{},{},{},{},{},{},{},{},{:.3}\n",
+                "{},{},{},{},{},{},{},{},{},{:.3},{},{}\n",
                 r.excitation,
                 r.wind,
                 r.severity.map(|s| s.to_string()).unwrap_or_default(),
@@ -324,7 +324,9 @@ fn write_outputs(args: &EvaluateArgs, ev: &Evaluation, outcomes: &[Outcome]) -> 
                 i.damage_index,
                 i.location_deg.map(|a| a.to_string()).unwrap_or_default(),
                 i.events.len(),
-                o.seconds
+                o.seconds,
+                o.cpu_seconds.map(|c| format!("{c:.2}")).unwrap_or_default(),
+                o.peak_rss_bytes.map(|b| b.to_string()).unwrap_or_default()
             ));
         }
     }
@@ -334,12 +336,13 @@ fn write_outputs(args: &EvaluateArgs, ev: &Evaluation, outcomes: &[Outcome]) -> 
     // tables
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let md = format!(
-        "# gearscope evaluate\n\nCommand: `{command}`\n\n{} recordings, {:.0} s wall, median {:.2} s per recording.\n\n## Per wind speed (pooled over excitations and severities)\n\n{}\n## Per scenario\n\n{}",
+        "# gearscope evaluate\n\nCommand: `{command}`\n\n{} recordings, {:.0} s wall, median {:.2} s per recording.\n\n## Per wind speed (pooled over excitations and severities)\n\n{}\n## Per scenario\n\n{}\n## Cost per recording\n\nSimulation included. CPU time and peak memory are recorded only when one recording runs at a time (`--threads 1`).\n\n{}",
         outcomes.len(),
         ev.wall_seconds,
         ev.median_recording_seconds,
         evaluate::markdown_table(ev),
-        evaluate::markdown_scenarios(ev)
+        evaluate::markdown_scenarios(ev),
+        evaluate::markdown_cost(outcomes)
     );
     io::write_atomic(out.join("table.md"), md.as_bytes())?;
 
