@@ -4,7 +4,8 @@
 # 1. formatting check;
 # 2. every Rust test (unit, integration, CLI) in release mode;
 # 3. a Python virtual environment (.venv) with the pinned oracles
-#    (tests/oracle/requirements.txt: numpy, scipy, PyDMD, PyEMD, pytest);
+#    (tests/oracle/requirements.txt: numpy, scipy, PyDMD, PyEMD, pytest, and
+#    h5py, nptdms, pyarrow as the format tests' independent writers);
 # 4. the Python extension, staged into target/python;
 # 5. the oracle tests: gearscope beside PyDMD, scipy and PyEMD;
 # 6. the examples: crates/*/examples after the Rust tests, examples/python

@@ -27,6 +27,8 @@ enum Command {
     Demo(commands::demo::DemoArgs),
     /// Compare the four methods' calibrated detectors on the simulator's scenario grid.
     Evaluate(commands::evaluate::EvaluateArgs),
+    /// Show what gearscope reads from an input file (format, columns, rate) and optionally write one column as NPY.
+    Inspect(commands::inspect::InspectArgs),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -38,6 +40,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(args) => commands::bench::run(args),
         Command::Demo(args) => commands::demo::run(args),
         Command::Evaluate(args) => commands::evaluate::run(args),
+        Command::Inspect(args) => commands::inspect::run(args),
     }
 }
 

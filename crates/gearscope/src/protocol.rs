@@ -38,6 +38,15 @@ pub struct ProtocolArgs {
     /// or the only column).
     #[arg(long)]
     pub column: Option<String>,
+    /// Column layout of the input: phm09 (the PHM 2009 challenge's
+    /// whitespace text: columns acc1, acc2, tach) [default: the preset's].
+    #[arg(long)]
+    pub layout: Option<String>,
+    /// Variable of a MAT file (a vector, or with --column the index of a
+    /// matrix's column); in any format the same as --column NAME when given
+    /// alone, NAME/COLUMN with --column.
+    #[arg(long)]
+    pub variable: Option<String>,
     /// Sampling interval (for seconds on the axes and the instantaneous frequency).
     #[arg(long, conflicts_with = "fs")]
     pub dt: Option<f64>,
@@ -118,11 +127,13 @@ pub struct Preset {
     pub column: Option<&'static str>,
     /// Sampling interval, when the preset's machine fixes it.
     pub sample_interval: Option<f64>,
+    /// The column layout of the machine's files, when it has one (`phm09`).
+    pub layout: Option<&'static str>,
 }
 
 /// The presets gearscope ships.
 pub fn presets() -> Vec<Preset> {
-    vec![
+    let mut all = vec![
         Preset {
         name: "paper",
         description: "the paper's simulator configuration: 40201 samples at dt = 0.015, d = 32000, max_level 11, 16-tooth gear",
@@ -133,6 +144,7 @@ pub fn presets() -> Vec<Preset> {
         teeth: gearsim::model::TEETH as usize,
         column: None,
         sample_interval: Some(gearsim::model::OUTPUT_STEP),
+        layout: None,
     },
     Preset {
         name: "gfd-30hz",
@@ -144,7 +156,63 @@ pub fn presets() -> Vec<Preset> {
         teeth: 32,
         column: Some("a4"),
         sample_interval: None,
-    }]
+        layout: None,
+    }];
+    all.extend(
+        PHM09_PRESETS
+            .iter()
+            .map(|&(name, input_hz, delay, description)| Preset {
+                name,
+                description,
+                window: delay + PHM09_SNAPSHOTS,
+                delay,
+                max_level: 8,
+                samples_per_rev: Some(
+                    crate::io::PHM09_SAMPLE_RATE / (f64::from(input_hz) * PHM09_OUTPUT_RATIO),
+                ),
+                teeth: 80,
+                column: Some("acc2"),
+                sample_interval: Some(1.0 / crate::io::PHM09_SAMPLE_RATE),
+                layout: Some("phm09"),
+            }),
+    );
+    all
+}
+
+/// The PHM 2009 spur presets: name, input-shaft speed (Hz) and the delay
+/// of the paper's Appendix B, Table B ("three rotations of the healthy
+/// output shaft"). Table B lists one load per speed (30, 35, 45 Hz high;
+/// 40, 50 Hz low); the delay depends on the speed only, so the other load
+/// takes the same. Table B's delays differ from the geometry's
+/// `3 fs / f_out` (33333.3, 28571.4, 25000, 22222.2, 20000) by -2 to +1
+/// samples; the presets follow Table B, the paper's protocol.
+pub const PHM09_PRESETS: [(&str, u32, usize, &str); 10] = [
+        ("phm09-spur-30hz-high", 30, 33333, "the PHM 2009 spur gearbox at 30 Hz input speed, high load (PHM09 layout, 66666.67 Hz): channel acc2 (output-shaft plate), the 80-tooth output gear at 6 Hz, d = 33333 (three output-shaft rotations, Table B's row), 48333 samples (d + 15000), max_level 8"),
+        ("phm09-spur-30hz-low", 30, 33333, "the PHM 2009 spur gearbox at 30 Hz input speed, low load (PHM09 layout, 66666.67 Hz): channel acc2 (output-shaft plate), the 80-tooth output gear at 6 Hz, d = 33333 (three output-shaft rotations, Table B's high-load row (the delay depends on the speed only)), 48333 samples (d + 15000), max_level 8"),
+        ("phm09-spur-35hz-high", 35, 28572, "the PHM 2009 spur gearbox at 35 Hz input speed, high load (PHM09 layout, 66666.67 Hz): channel acc2 (output-shaft plate), the 80-tooth output gear at 7 Hz, d = 28572 (three output-shaft rotations, Table B's row), 43572 samples (d + 15000), max_level 8"),
+        ("phm09-spur-35hz-low", 35, 28572, "the PHM 2009 spur gearbox at 35 Hz input speed, low load (PHM09 layout, 66666.67 Hz): channel acc2 (output-shaft plate), the 80-tooth output gear at 7 Hz, d = 28572 (three output-shaft rotations, Table B's high-load row (the delay depends on the speed only)), 43572 samples (d + 15000), max_level 8"),
+        ("phm09-spur-40hz-high", 40, 24999, "the PHM 2009 spur gearbox at 40 Hz input speed, high load (PHM09 layout, 66666.67 Hz): channel acc2 (output-shaft plate), the 80-tooth output gear at 8 Hz, d = 24999 (three output-shaft rotations, Table B's low-load row (the delay depends on the speed only)), 39999 samples (d + 15000), max_level 8"),
+        ("phm09-spur-40hz-low", 40, 24999, "the PHM 2009 spur gearbox at 40 Hz input speed, low load (PHM09 layout, 66666.67 Hz): channel acc2 (output-shaft plate), the 80-tooth output gear at 8 Hz, d = 24999 (three output-shaft rotations, Table B's row), 39999 samples (d + 15000), max_level 8"),
+        ("phm09-spur-45hz-high", 45, 22221, "the PHM 2009 spur gearbox at 45 Hz input speed, high load (PHM09 layout, 66666.67 Hz): channel acc2 (output-shaft plate), the 80-tooth output gear at 9 Hz, d = 22221 (three output-shaft rotations, Table B's row), 37221 samples (d + 15000), max_level 8"),
+        ("phm09-spur-45hz-low", 45, 22221, "the PHM 2009 spur gearbox at 45 Hz input speed, low load (PHM09 layout, 66666.67 Hz): channel acc2 (output-shaft plate), the 80-tooth output gear at 9 Hz, d = 22221 (three output-shaft rotations, Table B's high-load row (the delay depends on the speed only)), 37221 samples (d + 15000), max_level 8"),
+        ("phm09-spur-50hz-high", 50, 19998, "the PHM 2009 spur gearbox at 50 Hz input speed, high load (PHM09 layout, 66666.67 Hz): channel acc2 (output-shaft plate), the 80-tooth output gear at 10 Hz, d = 19998 (three output-shaft rotations, Table B's low-load row (the delay depends on the speed only)), 34998 samples (d + 15000), max_level 8"),
+        ("phm09-spur-50hz-low", 50, 19998, "the PHM 2009 spur gearbox at 50 Hz input speed, low load (PHM09 layout, 66666.67 Hz): channel acc2 (output-shaft plate), the 80-tooth output gear at 10 Hz, d = 19998 (three output-shaft rotations, Table B's row), 34998 samples (d + 15000), max_level 8"),
+];
+
+/// Time-delay snapshots after the delay in the PHM 2009 protocol (the
+/// window is `d + 15000`, paper section 5).
+pub const PHM09_SNAPSHOTS: usize = 15000;
+
+/// Output-shaft speed over input-shaft speed of the PHM 2009 spur gearbox,
+/// `32/96 x 48/80 = 0.2` (the paper's geometry table: 32-tooth input pinion,
+/// 96- and 48-tooth idler gears, 80-tooth output gear).
+pub const PHM09_OUTPUT_RATIO: f64 = (32.0 / 96.0) * (48.0 / 80.0);
+
+/// The delay of three output-shaft rotations from the geometry alone,
+/// `3 fs / (0.2 f_in)` samples (Table B rounds it differently, see
+/// [`PHM09_PRESETS`]).
+pub fn phm09_delay_from_geometry(input_hz: f64) -> f64 {
+    3.0 * crate::io::PHM09_SAMPLE_RATE / (input_hz * PHM09_OUTPUT_RATIO)
 }
 
 /// Samples per revolution of the input pinion of the SpectraQuest gearbox
@@ -220,13 +288,29 @@ fn positive(name: &str, v: Option<f64>) -> anyhow::Result<()> {
 impl ProtocolArgs {
     /// The column option, parsed.
     pub fn column_sel(&self, preset: Option<&Preset>) -> Option<crate::io::ColumnSel> {
-        self.column
-            .as_deref()
-            .or(preset.and_then(|p| p.column))
-            .map(|c| {
-                c.parse::<crate::io::ColumnSel>()
-                    .unwrap_or_else(|e| match e {})
-            })
+        let column = self.column.as_deref();
+        let column = if self.variable.is_some() {
+            column
+        } else {
+            column.or(preset.and_then(|p| p.column))
+        };
+        crate::io::ColumnSel::from_options(self.variable.as_deref(), column)
+    }
+
+    /// Reads the input as this protocol says: the layout (option, else the
+    /// preset's) names the columns, then the column is selected.
+    pub fn read_signal(
+        &self,
+        path: &std::path::Path,
+        preset: Option<&Preset>,
+    ) -> anyhow::Result<Signal> {
+        let table = crate::io::read_table(path)?;
+        let table = match self.layout.as_deref().or(preset.and_then(|p| p.layout)) {
+            None => table,
+            Some("phm09") => crate::io::apply_phm09_layout(table)?,
+            Some(other) => bail!("unknown layout {other:?}; the known layout is phm09"),
+        };
+        Ok(table.into_signal(self.column_sel(preset).as_ref())?)
     }
 
     /// The preset, when one is named.
@@ -268,6 +352,11 @@ impl ProtocolArgs {
         }
         if let Some(r) = &self.svd_rank {
             Rank::parse(r)?;
+        }
+        if let Some(l) = self.layout.as_deref() {
+            if l != "phm09" {
+                bail!("unknown layout {l:?}; the known layout is phm09");
+            }
         }
         self.preset()?;
         Ok(())
@@ -571,6 +660,6 @@ mod tests {
         assert!(preset("nope")
             .unwrap_err()
             .to_string()
-            .contains("known presets: paper, gfd-30hz"));
+            .contains("known presets: paper, gfd-30hz, phm09-spur-30hz-high"));
     }
 }

@@ -480,7 +480,7 @@ fn error_directory_and_unknown_format() {
     assert_eq!(
         err_msg(read_signal(&p, None)),
         format!(
-            "{} is not a signal file gearscope can read (it is binary data of an unknown kind); accepted are CSV, NPY, WAV and whitespace-separated text",
+            "{} is not a signal file gearscope can read (it is binary data of an unknown kind); accepted are CSV, NPY, WAV, MAT, HDF5, TDMS, Parquet and whitespace-separated text",
             p.display()
         )
     );
@@ -955,5 +955,143 @@ mod figures {
             "decade ticks expected"
         );
         assert!(fig.render_png().is_ok());
+    }
+}
+
+/// The PHM 2009 layout and the `phm09-*` presets on format-faithful
+/// recordings: the real files are not reachable from this machine, so the
+/// generator below writes what the challenge's files look like (whitespace
+/// text, no header, accelerometer 1, accelerometer 2, tachometer; 4 s at
+/// 66666.67 Hz = 266667 lines) from the simulator's cracked-gear signal
+/// (cyclically repeated to the length; the simulator's time scale is not the
+/// rig's, so only the layout and the protocol are checked here).
+mod phm09 {
+    use super::*;
+    use gearscope::protocol::{
+        phm09_delay_from_geometry, preset, ProtocolArgs, PHM09_PRESETS, PHM09_SNAPSHOTS,
+    };
+    use std::fmt::Write as _;
+    use std::sync::OnceLock;
+
+    const LINES: usize = 266_667;
+
+    /// The simulator's cracked-gear acceleration (shared by the tests).
+    fn simulated() -> &'static [f64] {
+        static ACC: OnceLock<Vec<f64>> = OnceLock::new();
+        ACC.get_or_init(|| {
+            let scenario = gearsim::scenario::Scenario {
+                severity: Some(0.13),
+                samples: 4001,
+                ..Default::default()
+            };
+            scenario.run().expect("simulation").signal.acc
+        })
+    }
+
+    /// A PHM 2009 file for an input-shaft speed: the tachometer is a 5 V
+    /// pulse of 10 samples once per input-shaft revolution.
+    fn write_phm09(dir: &Path, name: &str, input_hz: f64) -> PathBuf {
+        let acc = simulated();
+        let per_rev = gearscope::io::PHM09_SAMPLE_RATE / input_hz;
+        let mut text = String::with_capacity(LINES * 40);
+        for i in 0..LINES {
+            let a = acc[i % acc.len()];
+            let b = 0.5 * acc[(i + 7) % acc.len()];
+            let tach = if (i as f64 % per_rev) < 10.0 {
+                5.0
+            } else {
+                0.0
+            };
+            writeln!(text, "{a:.6e}\t{b:.6e}\t{tach:.1}").unwrap();
+        }
+        write(dir, name, text.as_bytes())
+    }
+
+    #[test]
+    fn the_table_b_presets_set_delay_and_length_on_phm_layout_recordings() {
+        let d = tmp();
+        let table_b = [
+            (30, 33333, 48333),
+            (35, 28572, 43572),
+            (40, 24999, 39999),
+            (45, 22221, 37221),
+            (50, 19998, 34998),
+        ];
+        for (hz, delay, length) in table_b {
+            let file = write_phm09(d.path(), &format!("Spur 1 {hz}hz.txt"), f64::from(hz));
+            for load in ["high", "low"] {
+                let name = format!("phm09-spur-{hz}hz-{load}");
+                let args = ProtocolArgs {
+                    preset: Some(name.clone()),
+                    ..Default::default()
+                };
+                let p = preset(&name).unwrap();
+                let signal = args.read_signal(&file, Some(&p)).unwrap();
+                assert_eq!(signal.name, "acc2", "{name}");
+                assert_eq!(signal.len(), LINES);
+                assert_eq!(signal.columns, ["acc1", "acc2", "tach"]);
+                let prot = args.resolve(&signal, None).unwrap();
+                assert_eq!((prot.delay(), prot.window), (delay, length), "{name}");
+                assert_eq!(prot.max_level_requested, 8);
+                assert_eq!(prot.teeth, 80);
+                assert_eq!(prot.dt, Some(1.0 / 66666.67));
+                assert_eq!(prot.sources["delay"], "preset");
+                // three output-shaft rotations: Table B within 2.5 samples of the geometry's
+                let geometric = phm09_delay_from_geometry(f64::from(hz));
+                assert!(
+                    (delay as f64 - geometric).abs() < 2.5,
+                    "{name}: {geometric}"
+                );
+                let spr = prot.samples_per_rev.unwrap();
+                assert!((3.0 * spr - geometric).abs() < 1e-6, "{name}: {spr}");
+            }
+        }
+        assert_eq!(PHM09_PRESETS.len(), 10);
+        assert_eq!(PHM09_SNAPSHOTS, 15000);
+    }
+
+    #[test]
+    fn the_tachometer_and_the_first_accelerometer_are_columns_too() {
+        let d = tmp();
+        let file = write_phm09(d.path(), "Spur 4 30hz.txt", 30.0);
+        let p = preset("phm09-spur-30hz-high").unwrap();
+        let args = ProtocolArgs {
+            column: Some("tach".into()),
+            ..Default::default()
+        };
+        let tach = args.read_signal(&file, Some(&p)).unwrap();
+        let pulses = tach
+            .values
+            .windows(2)
+            .filter(|w| w[0] < 2.5 && w[1] >= 2.5)
+            .count();
+        // 4 s at 30 Hz: 120 revolutions, the first pulse starts at sample 0
+        assert_eq!(pulses, 119);
+        let args = ProtocolArgs {
+            layout: Some("phm09".into()),
+            column: Some("acc1".into()),
+            ..Default::default()
+        };
+        let acc1 = args.read_signal(&file, None).unwrap();
+        assert_eq!(
+            acc1.values[..3],
+            simulated()[..3]
+                .iter()
+                .map(|v| format!("{v:.6e}").parse::<f64>().unwrap())
+                .collect::<Vec<_>>()[..]
+        );
+        // a file of another layout is one sentence
+        let other = write(d.path(), "two.txt", b"1 2\n3 4\n");
+        let e = ProtocolArgs::default()
+            .read_signal(&other, Some(&p))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with(&format!(
+                "{} is not in the PHM 2009 (phm09) layout: it has 2 columns",
+                other.display()
+            )),
+            "{e}"
+        );
     }
 }

@@ -62,11 +62,14 @@ pub struct BaselineArgs {
     /// The method: fft, tsa or emd.
     #[arg(value_enum)]
     pub method: Method,
-    /// Input signal (CSV, NPY, WAV or whitespace text).
+    /// Input signal (CSV, NPY, WAV, MAT, HDF5, TDMS, Parquet or whitespace text).
     pub input: PathBuf,
     /// Signal column: header name or 0-based index (default: the only column, or `acc`).
     #[arg(long)]
     pub column: Option<String>,
+    /// Variable of a MAT file (NAME/COLUMN with --column), see `detect --variable`.
+    #[arg(long)]
+    pub variable: Option<String>,
     /// TSA period in samples (non-integer allowed; default: the mesh period).
     #[arg(long, conflicts_with = "tach", allow_hyphen_values = true)]
     pub period: Option<f64>,
@@ -166,7 +169,8 @@ fn column_sel(s: &str) -> ColumnSel {
 /// Runs `gearscope baseline`.
 pub fn run(args: BaselineArgs) -> anyhow::Result<()> {
     let start = Instant::now();
-    let sel: Option<ColumnSel> = args.column.as_deref().map(column_sel);
+    let sel: Option<ColumnSel> =
+        ColumnSel::from_options(args.variable.as_deref(), args.column.as_deref());
     let table = io::read_table(&args.input)?;
     let tach = match &args.tach {
         Some(name) => {

@@ -53,7 +53,9 @@ pub struct CalibrateArgs {
 }
 
 /// File extensions a directory input is searched for.
-const RECORDING_EXTENSIONS: &[&str] = &["csv", "npy", "wav", "txt", "dat", "gz"];
+const RECORDING_EXTENSIONS: &[&str] = &[
+    "csv", "npy", "wav", "txt", "dat", "gz", "mat", "h5", "hdf5", "tdms", "parquet",
+];
 
 /// Expands files, directories and glob patterns into a sorted, deduplicated
 /// list of files.
@@ -132,7 +134,6 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     let _lock = crate::out_lock::OutLock::acquire_file(&args.out)?;
     let paths = expand_inputs(&args.inputs)?;
     let preset = args.protocol.preset()?;
-    let column = args.protocol.column_sel(preset.as_ref());
 
     // read everything and plan the windows before any mrDMD
     let mut progress = Progress::new();
@@ -147,7 +148,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
             reused.extend(read_detect_summary(path)?);
             continue;
         }
-        let signal = io::read_signal(path, column.as_ref())?;
+        let signal = args.protocol.read_signal(path, preset.as_ref())?;
         let protocol = args.protocol.resolve(&signal, None)?;
         let (specs, rest) = recording::windows(signal.len(), protocol.window, protocol.hop);
         unanalysed_total += rest;

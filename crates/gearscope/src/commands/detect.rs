@@ -43,8 +43,8 @@ use crate::recording::{self, Assessment, CalibrationChoice, WindowResult};
 /// Arguments of `gearscope detect`.
 #[derive(Debug, Args)]
 pub struct DetectArgs {
-    /// Input signal: CSV, NPY, WAV or whitespace-separated text (optionally
-    /// gzip-compressed, e.g. `.csv.gz`).
+    /// Input signal: CSV, NPY, WAV, MAT (v5 or v7.3), HDF5, TDMS, Parquet or
+    /// whitespace-separated text (optionally gzip-compressed, e.g. `.csv.gz`).
     pub input: PathBuf,
     /// Detector options.
     #[command(flatten)]
@@ -74,10 +74,7 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
         .map(read_calibration)
         .transpose()?;
     let preset = args.protocol.preset()?;
-    let signal = io::read_signal(
-        &args.input,
-        args.protocol.column_sel(preset.as_ref()).as_ref(),
-    )?;
+    let signal = args.protocol.read_signal(&args.input, preset.as_ref())?;
     let protocol = args.protocol.resolve(
         &signal,
         explicit.as_ref().and_then(|c| c.configuration.as_ref()),

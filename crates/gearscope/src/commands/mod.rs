@@ -7,4 +7,5 @@ pub mod calibrate;
 pub mod demo;
 pub mod detect;
 pub mod evaluate;
+pub mod inspect;
 pub mod simulate;

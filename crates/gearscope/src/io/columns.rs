@@ -36,6 +36,20 @@ impl FromStr for ColumnSel {
     }
 }
 
+impl ColumnSel {
+    /// The selection of `--variable V` and `--column C` together: `V/C`
+    /// (column `C` of the matrix variable, or the channel `C` of the TDMS
+    /// group, `V`), `V` alone, or `C` alone (a name or an index).
+    pub fn from_options(variable: Option<&str>, column: Option<&str>) -> Option<ColumnSel> {
+        match (variable.map(str::trim), column.map(str::trim)) {
+            (Some(v), Some(c)) => Some(ColumnSel::Name(format!("{v}/{c}"))),
+            (Some(v), None) => Some(ColumnSel::Name(v.to_string())),
+            (None, Some(c)) => c.parse().ok(),
+            (None, None) => None,
+        }
+    }
+}
+
 impl fmt::Display for ColumnSel {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -98,7 +112,18 @@ impl Table {
                     Err(unknown(format!("index {i}")))
                 }
             }
-            Some(ColumnSel::Name(n)) => self.find(n).ok_or_else(|| unknown(format!("\"{n}\""))),
+            Some(ColumnSel::Name(n)) => {
+                // a matrix variable `n` (columns `n/0`, …) is not matched
+                // case-insensitively by another variable's name
+                let prefix = format!("{n}/");
+                let exact = self.has_header && self.names.iter().any(|c| c == n);
+                if !exact && self.has_header && self.names.iter().any(|c| c.starts_with(&prefix)) {
+                    return Err(self.not_found(n, unknown));
+                }
+                self.find(n)
+                    .or_else(|| self.find_in_variable(n))
+                    .map_or_else(|| Err(self.not_found(n, unknown)), Ok)
+            }
             None => {
                 if self.columns.len() == 1 {
                     return Ok(0);
@@ -120,6 +145,37 @@ impl Table {
                     available: self.describe_columns(),
                 })
             }
+        }
+    }
+
+    /// `V/0` of a variable `V` that is a single column (so `--variable V
+    /// --column 0` works for vectors as well as matrices).
+    fn find_in_variable(&self, name: &str) -> Option<usize> {
+        let (v, c) = name.rsplit_once('/')?;
+        (c == "0").then(|| self.find(v)).flatten()
+    }
+
+    /// The error for a name no column has: a prefix `NAME/` of several
+    /// columns (a matrix variable, a TDMS group) says so.
+    fn not_found(&self, name: &str, unknown: impl Fn(String) -> IoError) -> IoError {
+        let prefix = format!("{name}/");
+        let within: Vec<&String> = self
+            .names
+            .iter()
+            .filter(|c| {
+                c.get(..prefix.len())
+                    .is_some_and(|p| p.eq_ignore_ascii_case(&prefix))
+            })
+            .collect();
+        match (within.first(), within.last()) {
+            (Some(first), Some(last)) if self.has_header => IoError::MatrixVariable {
+                path: self.path.clone(),
+                variable: super::shown(name),
+                count: within.len(),
+                first: super::shown(first),
+                last: super::shown(last),
+            },
+            _ => unknown(format!("\"{name}\"")),
         }
     }
 

@@ -10,6 +10,31 @@
 //! | WAV | magic bytes `RIFF…WAVE` | one column per channel; PCM 8/16/24/32-bit is scaled to full scale `[-1, 1)` (divided by `2^(bits-1)`), IEEE float is taken as stored; the sample rate is reported |
 //! | CSV | a text file whose first data line holds `,` or `;` (whatever its extension), or any `.csv` | comma or semicolon separated (chosen from the first line; with `;` a decimal comma is accepted); `#` comment lines; quoted fields |
 //! | text | any other text file (`.txt`, `.dat`, `.tsv`, no extension, …) | whitespace-separated columns; `#` starts a comment anywhere on a line |
+//! | MAT (level 5) | a 128-byte header starting `MATLAB`, ending in `IM`/`MI` | one column per real numeric variable: a vector is `NAME`, a matrix (longer axis is time) `NAME/0`, `NAME/1`, …; the file's `fs` (Hz) or `dt` (s) scalar is the sample rate (`variables.rs`) |
+//! | MAT v7.3 / HDF5 | the HDF5 signature at 0, 512, 1024 or 2048 | the numeric datasets of the root group, as for MAT |
+//! | TDMS | the lead-in tag `TDSm` | one column per numeric channel, `group/channel`; the channels' `wf_increment` is the sample interval |
+//! | Parquet | the magic bytes `PAR1` | one column per flat numeric column, by name (uncompressed or Snappy) |
+//!
+//! A `.mat`, `.h5`, `.tdms` or `.parquet` file without its magic bytes is
+//! refused as that format rather than read as text.
+//!
+//! **Crates.** Every binary format is read by a maintained crate, none by a
+//! hand-written parser: `npyz`, `hound` (WAV), `matfile` (MAT level 5,
+//! compressed variables included), `hdf5-reader` (MAT v7.3 and HDF5: pure
+//! Rust and read-only, with the deflate and shuffle filters MATLAB and h5py
+//! use; chosen over the `hdf5` bindings because those need libhdf5 on every
+//! machine that builds gearscope, and this one has none), `tdms-rs` (pure
+//! Rust; it opens files by path, so the bytes go through a temporary file)
+//! and `parquet` (its column readers, without the Arrow layer, with only the
+//! Snappy codec enabled).
+//!
+//! **The sample rate.** Where the file holds one it is taken and reported as
+//! [`Table::sample_rate`] (in `summary.json`, `input.sample_rate`): the WAV
+//! header's rate, a MAT file's scalar variable `fs` (Hz) or `1/dt` for a
+//! scalar `dt` (s) (both present: they must agree to `1e-9`), a TDMS
+//! channel's `1/wf_increment` when every column with the property agrees.
+//! CSV, text, NPY and Parquet files hold none (a uniform `t` column gives
+//! the interval; `--fs`/`--dt` override everything).
 //!
 //! **Header rule.** The first non-comment row is a header when *every* cell is
 //! not a number, data when every cell is a number; a row that mixes both is an
@@ -22,7 +47,9 @@
 //! # Column selection
 //!
 //! [`ColumnSel`] is a header name (exact, then case-insensitive) or a 0-based
-//! index; a string of digits is an index. Without a selection the default is:
+//! index; a string of digits is an index. `--variable V` with `--column C`
+//! is the name `V/C` ([`ColumnSel::from_options`]); a name that is the
+//! prefix `V/` of several columns is an error naming them. Without a selection the default is:
 //! 1. the only column, if there is one;
 //! 2. else the column named `acc` (what `gearscope simulate` writes);
 //! 3. else, if the columns have names and exactly one of them is not an
@@ -44,7 +71,10 @@
 //!
 //! # Files
 //! `columns.rs` (column selection), `text.rs` (CSV and whitespace text),
-//! `npy.rs`, `wav.rs`, `gzip.rs` (compressed inputs), `atomic.rs` (the one
+//! `npy.rs`, `wav.rs`, `mat.rs` (MAT level 5), `hdf5.rs` (MAT v7.3 and
+//! HDF5), `variables.rs` (named arrays to columns, for both MAT readers and
+//! TDMS), `tdms.rs`, `parquet.rs`, `phm09.rs` (the PHM 2009 column layout),
+//! `gzip.rs` (compressed inputs), `atomic.rs` (the one
 //! function that creates output files) and `write.rs` (the NPY/CSV/JSON
 //! writers, the output directory). This file holds
 //! the types and [`read_signal`] / [`read_table`], which recognise the format
@@ -54,8 +84,14 @@
 pub mod atomic;
 mod columns;
 mod gzip;
+mod hdf5;
+mod mat;
 mod npy;
+mod parquet;
+mod phm09;
+mod tdms;
 mod text;
+mod variables;
 mod wav;
 mod write;
 
@@ -66,6 +102,7 @@ use std::path::{Path, PathBuf};
 pub use atomic::{write_atomic, write_atomic_with};
 pub use columns::ColumnSel;
 pub use gzip::MAX_DECOMPRESSED_BYTES;
+pub use phm09::{apply_phm09_layout, PHM09_COLUMNS, PHM09_SAMPLE_RATE};
 pub use write::{
     ensure_out_dir, remove_previous, write_csv, write_json, write_npy_1d, write_npy_2d,
     write_npy_columns,
@@ -92,7 +129,7 @@ pub enum IoError {
         source: std::io::Error,
     },
     /// The file is none of the accepted formats.
-    #[error("{path} is not a signal file gearscope can read ({reason}); accepted are CSV, NPY, WAV and whitespace-separated text")]
+    #[error("{path} is not a signal file gearscope can read ({reason}); accepted are CSV, NPY, WAV, MAT, HDF5, TDMS, Parquet and whitespace-separated text")]
     UnknownFormat {
         /// The file.
         path: PathBuf,
@@ -152,6 +189,30 @@ pub enum IoError {
         index: usize,
         /// That cell.
         cell: String,
+    },
+    /// A selection names a matrix variable of several columns without its column.
+    #[error("{path}: \"{variable}\" is not one column but {count} (\"{first}\" to \"{last}\"); choose one with --column")]
+    MatrixVariable {
+        /// The file.
+        path: PathBuf,
+        /// The variable (or TDMS group) as selected.
+        variable: String,
+        /// Its number of columns.
+        count: usize,
+        /// The name of its first column.
+        first: String,
+        /// The name of its last column.
+        last: String,
+    },
+    /// The file does not have the column layout asked for (`--layout`, a preset's).
+    #[error("{path} is not in the {layout} layout: {reason}")]
+    Layout {
+        /// The file.
+        path: PathBuf,
+        /// The layout.
+        layout: &'static str,
+        /// How it differs.
+        reason: String,
     },
     /// A sample is NaN or infinite.
     #[error("{path}: sample {index} of column {column} is {value}; every sample must be a finite number")]
@@ -264,6 +325,14 @@ pub enum Format {
     Wav,
     /// Whitespace-separated text columns.
     Text,
+    /// MATLAB `.mat`, level 5 (MATLAB 5 to 7.2).
+    Mat,
+    /// MATLAB `.mat` v7.3, an HDF5 file (also any plain HDF5 file).
+    Hdf5,
+    /// National Instruments TDMS.
+    Tdms,
+    /// Apache Parquet.
+    Parquet,
 }
 
 impl fmt::Display for Format {
@@ -273,6 +342,10 @@ impl fmt::Display for Format {
             Format::Npy => "NPY",
             Format::Wav => "WAV",
             Format::Text => "text",
+            Format::Mat => "MAT",
+            Format::Hdf5 => "MAT v7.3/HDF5",
+            Format::Tdms => "TDMS",
+            Format::Parquet => "Parquet",
         })
     }
 }
@@ -290,7 +363,8 @@ pub struct Table {
     pub has_header: bool,
     /// The columns, all of the same length.
     pub columns: Vec<Vec<f64>>,
-    /// The WAV sample rate in Hz, if the file is a WAV file.
+    /// The sample rate in Hz the file holds (WAV, MAT `fs`/`dt`, TDMS
+    /// `wf_increment`), if any.
     pub sample_rate: Option<f64>,
 }
 
@@ -391,7 +465,7 @@ fn uniform_step(t: &[f64]) -> Option<f64> {
         .then_some(mean)
 }
 
-/// Reads one signal column of a CSV, NPY, WAV or text file.
+/// Reads one signal column of a file in any format of the module docs.
 ///
 /// `column` is the user's `--column`; `None` applies the default rule of the
 /// module docs. Errors are [`IoError`] variants, one sentence each.
@@ -399,7 +473,7 @@ pub fn read_signal(path: impl AsRef<Path>, column: Option<&ColumnSel>) -> Result
     read_table(path)?.into_signal(column)
 }
 
-/// Reads every column of a CSV, NPY, WAV or text file (format from content and extension).
+/// Reads every column of a file in any format of the module docs (format from content and extension).
 ///
 /// The columns are not checked for finiteness here (only the ones selected
 /// later are); an empty file is an error.
@@ -441,6 +515,14 @@ pub fn parse_table(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
         npy::read_npy(path, &bytes)?
     } else if bytes.len() >= 12 && &bytes[0..4] == b"RIFF" && &bytes[8..12] == b"WAVE" {
         wav::read_wav(path, &bytes)?
+    } else if hdf5::is_hdf5(&bytes) {
+        hdf5::read_hdf5(path, bytes)?
+    } else if mat::is_mat5(&bytes) {
+        mat::read_mat5(path, &bytes)?
+    } else if bytes.starts_with(b"TDSm") {
+        tdms::read_tdms(path, &bytes)?
+    } else if bytes.starts_with(b"PAR1") {
+        parquet::read_parquet(path, bytes)?
     } else {
         let ext = ext_path
             .extension()
@@ -459,6 +541,35 @@ pub fn parse_table(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
                     path: path.to_path_buf(),
                     format: Format::Wav,
                     reason: "it does not start with a RIFF/WAVE header".into(),
+                })
+            }
+            Some("mat") => {
+                return Err(IoError::Malformed {
+                    path: path.to_path_buf(),
+                    format: Format::Mat,
+                    reason: "it has neither a MATLAB level 5 header nor an HDF5 (v7.3) signature"
+                        .into(),
+                })
+            }
+            Some("h5") | Some("hdf5") => {
+                return Err(IoError::Malformed {
+                    path: path.to_path_buf(),
+                    format: Format::Hdf5,
+                    reason: "it has no HDF5 signature at offset 0, 512, 1024 or 2048".into(),
+                })
+            }
+            Some("tdms") => {
+                return Err(IoError::Malformed {
+                    path: path.to_path_buf(),
+                    format: Format::Tdms,
+                    reason: "it does not start with a TDMS segment (\"TDSm\")".into(),
+                })
+            }
+            Some("parquet") | Some("pq") => {
+                return Err(IoError::Malformed {
+                    path: path.to_path_buf(),
+                    format: Format::Parquet,
+                    reason: "it does not start with the Parquet magic bytes \"PAR1\"".into(),
                 })
             }
             _ => {}

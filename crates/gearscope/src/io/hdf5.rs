@@ -1,0 +1,152 @@
+//! The MATLAB v7.3 `.mat` reader (an HDF5 file behind a 512-byte MATLAB
+//! header, what `save -v7.3` writes) and, with it, any plain HDF5 file,
+//! through the pure-Rust `hdf5-reader` crate (read-only, no libhdf5, its
+//! deflate and shuffle filters cover what MATLAB and h5py write; chosen over
+//! the libhdf5 bindings so the test command needs no system library).
+//!
+//! The variables are the numeric datasets of the root group (integers and
+//! floats, chunked or contiguous, compressed or not); their columns follow
+//! the rule of [`variables`](super::variables). MATLAB writes an `m x n`
+//! variable as an HDF5 dataset of shape `(n, m)` in C order, which is the
+//! same element order, so the longer-axis rule gives the same columns as a
+//! level 5 file. Datasets whose `MATLAB_class` is `char` or that carry
+//! `MATLAB_empty` are not signals; groups (MATLAB structs, `#refs#`) are not
+//! read.
+//!
+//! What it may touch: memory only (the caller has read the file's bytes).
+
+use std::path::Path;
+
+use hdf5_reader::{Datatype, Hdf5File};
+
+use super::variables::{table_from_variables, Variable};
+use super::{shown, shown_max, Format, IoError, Table};
+
+const SIGNATURE: &[u8; 8] = b"\x89HDF\r\n\x1a\n";
+
+/// `true` when the HDF5 signature is at offset 0, 512, 1024 or 2048 (the
+/// user-block sizes; MATLAB v7.3 files have a 512-byte one).
+pub(super) fn is_hdf5(bytes: &[u8]) -> bool {
+    [0usize, 512, 1024, 2048]
+        .iter()
+        .any(|&o| bytes.len() >= o + 8 && &bytes[o..o + 8] == SIGNATURE)
+}
+
+/// Reads an HDF5 or MATLAB v7.3 file (see the module docs).
+pub(super) fn read_hdf5(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
+    let malformed = |reason: String| IoError::Malformed {
+        path: path.to_path_buf(),
+        format: Format::Hdf5,
+        reason,
+    };
+    let lib = |e: hdf5_reader::error::Error| {
+        let e = e.to_string();
+        shown_max(e.lines().next().unwrap_or(""), 160)
+    };
+    let file = Hdf5File::from_vec(bytes)
+        .map_err(|e| malformed(format!("it cannot be opened ({})", lib(e))))?;
+    let root = file
+        .root_group()
+        .map_err(|e| malformed(format!("its root group cannot be read ({})", lib(e))))?;
+    let datasets = root
+        .datasets()
+        .map_err(|e| malformed(format!("its root group cannot be listed ({})", lib(e))))?;
+    let mut vars = Vec::new();
+    for ds in datasets {
+        let name = ds.name().rsplit('/').next().unwrap_or("").to_string();
+        let attrs = ds.attributes();
+        let class = attrs
+            .iter()
+            .find(|a| a.name == "MATLAB_class")
+            .and_then(|a| a.read_string().ok());
+        if class.as_deref() == Some("char") || attrs.iter().any(|a| a.name == "MATLAB_empty") {
+            continue;
+        }
+        let read_err = |e: hdf5_reader::error::Error| {
+            malformed(format!(
+                "dataset \"{}\" cannot be read ({})",
+                shown(&name),
+                lib(e)
+            ))
+        };
+        let data: Vec<f64> = match ds.dtype().clone() {
+            Datatype::FloatingPoint { size: 8, .. } => ds
+                .read_array::<f64>()
+                .map_err(read_err)?
+                .iter()
+                .copied()
+                .collect(),
+            Datatype::FloatingPoint { size: 4, .. } => ds
+                .read_array::<f32>()
+                .map_err(read_err)?
+                .iter()
+                .map(|&v| f64::from(v))
+                .collect(),
+            Datatype::FixedPoint { size, signed, .. } => match (size, signed) {
+                (1, true) => conv(ds.read_array::<i8>().map_err(read_err)?.iter()),
+                (2, true) => conv(ds.read_array::<i16>().map_err(read_err)?.iter()),
+                (4, true) => conv(ds.read_array::<i32>().map_err(read_err)?.iter()),
+                (8, true) => ds
+                    .read_array::<i64>()
+                    .map_err(read_err)?
+                    .iter()
+                    .map(|&v| v as f64)
+                    .collect(),
+                (1, false) => conv(ds.read_array::<u8>().map_err(read_err)?.iter()),
+                (2, false) => conv(ds.read_array::<u16>().map_err(read_err)?.iter()),
+                (4, false) => conv(ds.read_array::<u32>().map_err(read_err)?.iter()),
+                (8, false) => ds
+                    .read_array::<u64>()
+                    .map_err(read_err)?
+                    .iter()
+                    .map(|&v| v as f64)
+                    .collect(),
+                _ => continue,
+            },
+            // strings, compounds (MATLAB complex), references: not signals
+            _ => continue,
+        };
+        let dims = ds.shape().iter().map(|&d| d as usize).collect();
+        vars.push(Variable {
+            name,
+            dims,
+            data,
+            col_major: false,
+        });
+    }
+    table_from_variables(path, Format::Hdf5, vars)
+}
+
+fn conv<'a, T: Copy + Into<f64> + 'a>(it: impl Iterator<Item = &'a T>) -> Vec<f64> {
+    it.map(|&v| v.into()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_signature_without_a_file_is_one_sentence() {
+        let mut b = vec![0u8; 512];
+        b[..7].copy_from_slice(b"MATLAB ");
+        b.extend_from_slice(SIGNATURE);
+        b.extend_from_slice(&[0u8; 40]);
+        assert!(is_hdf5(&b));
+        let e = crate::io::parse_table(Path::new("x.mat"), b)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("x.mat is not a readable MAT v7.3/HDF5 file: it cannot be opened ("),
+            "{e}"
+        );
+        assert!(!e.contains('\n'), "{e}");
+    }
+
+    #[test]
+    fn an_h5_extension_without_a_signature_is_refused() {
+        let e = crate::io::parse_table(Path::new("x.h5"), b"1 2\n".to_vec())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no HDF5 signature"), "{e}");
+    }
+}

@@ -1,0 +1,153 @@
+//! The Apache Parquet reader, through the `parquet` crate's column readers
+//! (no Arrow layer: the reader needs only flat numeric columns).
+//!
+//! Every top-level column of physical type `DOUBLE`, `FLOAT`, `INT32` or
+//! `INT64` is a column of the table, by its name, over all row groups;
+//! date, time and timestamp columns, strings, booleans and nested columns
+//! are not signals and are left out. A null is read as NaN, so selecting a
+//! column with nulls is refused with the index of the first one. Pages may
+//! be uncompressed or Snappy-compressed (pyarrow's and pandas' default);
+//! another codec is refused with a sentence that names it. Parquet has no
+//! sample-rate convention: give `--fs`, or a uniform `t` column.
+//!
+//! What it may touch: memory only (the caller has read the file's bytes).
+
+use std::path::Path;
+
+use parquet::basic::LogicalType;
+use parquet::column::reader::{ColumnReader, ColumnReaderImpl};
+use parquet::data_type::DataType;
+use parquet::file::reader::{FileReader, SerializedFileReader};
+
+use super::{shown, shown_max, Format, IoError, Table};
+
+/// Records read per call.
+const BATCH: usize = 1 << 16;
+
+/// Reads a Parquet file (see the module docs).
+pub(super) fn read_parquet(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
+    let malformed = |reason: String| IoError::Malformed {
+        path: path.to_path_buf(),
+        format: Format::Parquet,
+        reason,
+    };
+    let lib = |e: parquet::errors::ParquetError| {
+        let e = e.to_string();
+        shown_max(e.lines().next().unwrap_or(""), 160)
+    };
+    let reader = SerializedFileReader::new(bytes::Bytes::from(bytes))
+        .map_err(|e| malformed(format!("its footer cannot be read ({})", lib(e))))?;
+    let schema = reader.metadata().file_metadata().schema_descr_ptr();
+    // the columns that are signals: (index in the schema, name)
+    let mut chosen = Vec::new();
+    for (i, c) in schema.columns().iter().enumerate() {
+        use parquet::basic::Type as P;
+        let numeric = matches!(
+            c.physical_type(),
+            P::DOUBLE | P::FLOAT | P::INT32 | P::INT64
+        );
+        let temporal = matches!(
+            c.logical_type_ref(),
+            Some(LogicalType::Date | LogicalType::Time { .. } | LogicalType::Timestamp { .. })
+                | Some(LogicalType::Decimal { .. })
+        );
+        if numeric && !temporal && c.max_rep_level() == 0 && c.path().parts().len() == 1 {
+            chosen.push((i, c.name().to_string()));
+        }
+    }
+    if chosen.is_empty() {
+        return Err(malformed(format!(
+            "it has no numeric column (columns: {})",
+            super::shown_list(schema.columns().iter().map(|c| shown(c.name())))
+        )));
+    }
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); chosen.len()];
+    for g in 0..reader.num_row_groups() {
+        let rg = reader
+            .get_row_group(g)
+            .map_err(|e| malformed(format!("row group {g} cannot be read ({})", lib(e))))?;
+        for (k, (i, name)) in chosen.iter().enumerate() {
+            let read_err = |e: parquet::errors::ParquetError| {
+                malformed(format!(
+                    "column \"{}\" cannot be read in row group {g} ({})",
+                    shown(name),
+                    lib(e)
+                ))
+            };
+            let col = rg.get_column_reader(*i).map_err(read_err)?;
+            let out = &mut columns[k];
+            let max_def = schema.column(*i).max_def_level();
+            match col {
+                ColumnReader::DoubleColumnReader(r) => {
+                    drain(r, out, max_def, |v| v).map_err(read_err)?
+                }
+                ColumnReader::FloatColumnReader(r) => {
+                    drain(r, out, max_def, f64::from).map_err(read_err)?
+                }
+                ColumnReader::Int32ColumnReader(r) => {
+                    drain(r, out, max_def, f64::from).map_err(read_err)?
+                }
+                ColumnReader::Int64ColumnReader(r) => {
+                    drain(r, out, max_def, |v| v as f64).map_err(read_err)?
+                }
+                _ => {
+                    return Err(malformed(format!(
+                        "column \"{}\" is not numeric",
+                        shown(name)
+                    )))
+                }
+            }
+        }
+    }
+    let n = columns[0].len();
+    if let Some((k, c)) = columns.iter().enumerate().find(|(_, c)| c.len() != n) {
+        return Err(malformed(format!(
+            "column \"{}\" has {} values where \"{}\" has {n}",
+            shown(&chosen[k].1),
+            c.len(),
+            shown(&chosen[0].1)
+        )));
+    }
+    Ok(Table {
+        path: path.to_path_buf(),
+        format: Format::Parquet,
+        names: chosen.into_iter().map(|(_, n)| n).collect(),
+        has_header: true,
+        columns,
+        sample_rate: None,
+    })
+}
+
+/// Reads every record of one column chunk into `out`, a null as NaN.
+fn drain<T: DataType>(
+    mut r: ColumnReaderImpl<T>,
+    out: &mut Vec<f64>,
+    max_def: i16,
+    conv: impl Fn(T::T) -> f64,
+) -> parquet::errors::Result<()>
+where
+    T::T: Copy,
+{
+    let mut defs: Vec<i16> = Vec::new();
+    let mut vals: Vec<T::T> = Vec::new();
+    loop {
+        defs.clear();
+        vals.clear();
+        let (records, _, _) = r.read_records(BATCH, Some(&mut defs), None, &mut vals)?;
+        if records == 0 {
+            return Ok(());
+        }
+        if max_def == 0 {
+            out.extend(vals.iter().map(|&v| conv(v)));
+        } else {
+            let mut it = vals.iter();
+            for &d in &defs {
+                out.push(if d == max_def {
+                    it.next().map_or(f64::NAN, |&v| conv(v))
+                } else {
+                    f64::NAN
+                });
+            }
+        }
+    }
+}
