@@ -25,7 +25,8 @@ pub(super) fn read_mat5(path: &Path, bytes: &[u8]) -> Result<Table, IoError> {
         format: Format::Mat,
         reason,
     };
-    let file = matfile::MatFile::parse(bytes).map_err(|e| {
+    let bytes = inflate_elements(path, bytes)?;
+    let file = matfile::MatFile::parse(bytes.as_slice()).map_err(|e| {
         malformed(match e {
             matfile::Error::ParseError(_) => {
                 "its data elements cannot be parsed (the file is truncated or corrupt)".to_string()
@@ -65,6 +66,96 @@ pub(super) fn read_mat5(path: &Path, bytes: &[u8]) -> Result<Table, IoError> {
         });
     }
     table_from_variables(path, Format::Mat, vars)
+}
+
+/// The file with its compressed data elements (`miCOMPRESSED`, what
+/// MATLAB's `-v7` and `savemat(do_compression=True)` write) inflated, and
+/// every top-level element checked to be a matrix (`miMATRIX`).
+///
+/// `matfile` would inflate them itself, but without a size limit, and it
+/// prints to stdout/stderr on damaged elements; this walk over the 8-byte
+/// element tags (type, size, in the header's byte order) keeps the output
+/// to one sentence and the memory to [`MAX_DECOMPRESSED_BYTES`](super::MAX_DECOMPRESSED_BYTES).
+fn inflate_elements(path: &Path, bytes: &[u8]) -> Result<Vec<u8>, IoError> {
+    use std::io::Read;
+    const MI_MATRIX: u32 = 14;
+    const MI_COMPRESSED: u32 = 15;
+    let malformed = |reason: String| IoError::Malformed {
+        path: path.to_path_buf(),
+        format: Format::Mat,
+        reason,
+    };
+    let big = &bytes[126..128] == b"MI";
+    let word = |b: &[u8]| {
+        let a = [b[0], b[1], b[2], b[3]];
+        if big {
+            u32::from_be_bytes(a)
+        } else {
+            u32::from_le_bytes(a)
+        }
+    };
+    let mut out = bytes[..128].to_vec();
+    let mut at = 128usize;
+    while at < bytes.len() {
+        let Some(tag) = bytes.get(at..at + 8) else {
+            return Err(malformed(format!(
+                "the data element at byte {at} is cut off in its tag (the file is truncated)"
+            )));
+        };
+        let (ty, size) = (word(&tag[..4]), word(&tag[4..]) as usize);
+        let body = at + 8;
+        let Some(data) = bytes.get(body..body.saturating_add(size)) else {
+            return Err(malformed(format!(
+                "the data element at byte {at} declares {size} bytes but the file ends {} bytes later (it is truncated)",
+                bytes.len() - body
+            )));
+        };
+        match ty {
+            MI_MATRIX => {
+                out.extend_from_slice(&bytes[at..body + size]);
+                // uncompressed elements are 8-byte aligned
+                let padded = (size + 7) / 8 * 8;
+                let end = (body + padded).min(bytes.len());
+                out.extend_from_slice(&bytes[body + size..end]);
+                out.resize(out.len() + (body + padded - end), 0);
+                at = body + padded;
+            }
+            MI_COMPRESSED => {
+                let mut inner = Vec::new();
+                flate2::read::ZlibDecoder::new(data)
+                    .take(super::MAX_DECOMPRESSED_BYTES + 1)
+                    .read_to_end(&mut inner)
+                    .map_err(|e| {
+                        malformed(format!(
+                            "the compressed data element at byte {at} cannot be inflated ({})",
+                            super::shown_max(&e.to_string(), 120)
+                        ))
+                    })?;
+                if inner.len() as u64 > super::MAX_DECOMPRESSED_BYTES {
+                    return Err(malformed(format!(
+                        "the compressed data element at byte {at} inflates to more than {} GiB",
+                        super::MAX_DECOMPRESSED_BYTES >> 30
+                    )));
+                }
+                if inner.len() < 8 || word(&inner[..4]) != MI_MATRIX {
+                    return Err(malformed(format!(
+                        "the compressed data element at byte {at} does not hold a matrix"
+                    )));
+                }
+                let inner_size = word(&inner[4..8]) as usize;
+                let padded = (inner_size + 7) / 8 * 8;
+                inner.resize(padded + 8, 0);
+                out.extend_from_slice(&inner);
+                at = body + size;
+            }
+            other => {
+                return Err(malformed(format!(
+                    "the data element at byte {at} has type {other}, and a MAT file's variables are matrices (14) or compressed (15)"
+                )))
+            }
+        }
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -128,6 +219,38 @@ mod tests {
             assert!(e.starts_with("x.mat is not a readable MAT file: "), "{e}");
             assert!(!e.contains('\n'), "{e}");
         }
+    }
+
+    #[test]
+    fn damaged_elements_are_one_sentence() {
+        let good = mat5("acc", 4, 1, &[1.0, -2.0, 3.5, 4.0]);
+        let e = |b: Vec<u8>| read_mat5(Path::new("x.mat"), &b).unwrap_err().to_string();
+        // a top-level element of the wrong type
+        let mut b = good.clone();
+        b[128] = 9;
+        assert!(e(b).contains("has type 9, and a MAT file's variables are matrices"));
+        // a compressed element that does not inflate
+        let mut b = good[..128].to_vec();
+        b.extend_from_slice(&15u32.to_le_bytes());
+        b.extend_from_slice(&8u32.to_le_bytes());
+        b.extend_from_slice(&[0x78, 0x9c, 0xff, 0xff, 0xff, 0xff, 0, 0]);
+        let msg = e(b);
+        assert!(msg.contains("cannot be inflated"), "{msg}");
+        assert!(!msg.contains('\n'), "{msg}");
+        // a compressed element that inflates to a non-matrix
+        let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+        std::io::Write::write_all(&mut z, &[9, 0, 0, 0, 8, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8])
+            .unwrap();
+        let z = z.finish().unwrap();
+        let mut b = good[..128].to_vec();
+        b.extend_from_slice(&15u32.to_le_bytes());
+        b.extend_from_slice(&(z.len() as u32).to_le_bytes());
+        b.extend_from_slice(&z);
+        assert!(e(b).contains("does not hold a matrix"));
+        // a size beyond the end of the file
+        let mut b = good.clone();
+        b[132..136].copy_from_slice(&10_000u32.to_le_bytes());
+        assert!(e(b).contains("declares 10000 bytes but the file ends"));
     }
 
     #[test]

@@ -56,6 +56,14 @@ pub(super) fn read_tdms(path: &Path, bytes: &[u8]) -> Result<Table, IoError> {
         for ch in group.channels() {
             let name = format!("{}/{}", group.name(), ch.name());
             let n = ch.len();
+            // a damaged index can declare more values than the file holds
+            if n.saturating_mul(ch.dtype().itemsize().max(1)) > bytes.len() {
+                return Err(malformed(format!(
+                    "channel \"{}\" declares {n} values, more than the file's {} bytes hold",
+                    shown(&name),
+                    bytes.len()
+                )));
+            }
             let read_err = |e: tdms_rs::TdmsError| {
                 malformed(format!(
                     "the data of channel \"{}\" cannot be read ({})",
