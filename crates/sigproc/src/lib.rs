@@ -15,6 +15,7 @@ pub mod peaks;
 pub mod spectrum;
 pub mod spline;
 pub mod stats;
+pub mod tach;
 pub mod tsa;
 
 pub use emd::{emd, Decomposition, EmdConfig};
@@ -31,4 +32,5 @@ pub use spectrum::{
     amplitude_spectrum, mark_harmonics, welch_psd, FrequencyUnit, Harmonic, Spectrum,
 };
 pub use stats::{crest_factor, kurtosis, mad, median, quantile, rms, skewness};
+pub use tach::{pulses_with_hysteresis, speed_from_pulses, Speed};
 pub use tsa::{difference_signal, tach_pulses, tsa, tsa_residual, Period, Tsa};

@@ -19,8 +19,10 @@
 //! refused as that format rather than read as text.
 //!
 //! **Crates.** Every binary format is read by a maintained crate, none by a
-//! hand-written parser: `npyz`, `hound` (WAV), `matfile` (MAT level 5,
-//! compressed variables included), `hdf5-reader` (MAT v7.3 and HDF5: pure
+//! hand-written parser: `npyz`, `hound` (WAV), `matfile` (MAT level 5; its
+//! compressed variables are inflated by gearscope first, with `flate2` and
+//! the gzip size cap, because `matfile` has no cap and prints to the
+//! terminal on damaged ones), `hdf5-reader` (MAT v7.3 and HDF5: pure
 //! Rust and read-only, with the deflate and shuffle filters MATLAB and h5py
 //! use; chosen over the `hdf5` bindings because those need libhdf5 on every
 //! machine that builds gearscope, and this one has none), `tdms-rs` (pure
