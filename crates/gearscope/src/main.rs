@@ -27,43 +27,31 @@ enum Command {
     Demo(commands::demo::DemoArgs),
     /// Compare the four methods' calibrated detectors on the simulator's scenario grid.
     Evaluate(commands::evaluate::EvaluateArgs),
+    /// Run detect on many recordings (files, directories, globs) in parallel into one results table.
+    Batch(commands::batch::BatchArgs),
 }
 
-fn run(cli: Cli) -> anyhow::Result<()> {
+fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    let done = |r: anyhow::Result<()>| r.map(|()| ExitCode::SUCCESS);
     match cli.command {
-        Command::Simulate(args) => commands::simulate::run(args),
-        Command::Detect(args) => commands::detect::run(args),
-        Command::Calibrate(args) => commands::calibrate::run(args),
-        Command::Baseline(args) => commands::baseline::run(args),
-        Command::Bench(args) => commands::bench::run(args),
-        Command::Demo(args) => commands::demo::run(args),
-        Command::Evaluate(args) => commands::evaluate::run(args),
+        Command::Simulate(args) => done(commands::simulate::run(args)),
+        Command::Detect(args) => done(commands::detect::run(args)),
+        Command::Calibrate(args) => done(commands::calibrate::run(args)),
+        Command::Baseline(args) => done(commands::baseline::run(args)),
+        Command::Bench(args) => done(commands::bench::run(args)),
+        Command::Demo(args) => done(commands::demo::run(args)),
+        Command::Evaluate(args) => done(commands::evaluate::run(args)),
+        // 0 when every recording is fine, BATCH_ROWS_FAILED when some failed
+        Command::Batch(args) => commands::batch::run(args),
     }
-}
-
-/// The error and its causes as one sentence, `a: b: c`, each cause left out
-/// when the message already ends with it (an I/O error both shown by its
-/// wrapper and returned as its source would otherwise appear twice, as in
-/// "could not read DIR: it is a directory, not a file: it is a directory,
-/// not a file").
-fn message(err: &anyhow::Error) -> String {
-    let mut msg = err.to_string();
-    for cause in err.chain().skip(1) {
-        let cause = cause.to_string();
-        if !msg.ends_with(&cause) {
-            msg.push_str(": ");
-            msg.push_str(&cause);
-        }
-    }
-    msg
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(err) => {
-            eprintln!("error: {}", message(&err));
+            eprintln!("error: {}", commands::message(&err));
             ExitCode::FAILURE
         }
     }

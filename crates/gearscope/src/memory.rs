@@ -223,18 +223,10 @@ pub fn check(job: &Job, flag: Option<&str>) -> Result<MemoryEstimate> {
     )
 }
 
-/// [`check`] for `gearscope detect`'s options (engine by name; an unknown
-/// name is left to the caller's own check).
-pub fn check_detect(
-    n: usize,
-    options: &crate::pipeline::DetectOptions,
-    engine: &str,
-    flag: Option<&str>,
-) -> Result<()> {
-    let Some(engine) = engine_kind(engine) else {
-        return Ok(());
-    };
-    let job = Job {
+/// The [`Job`] of `gearscope detect`'s options (`None` for an unknown engine name).
+fn detect_job(n: usize, options: &crate::pipeline::DetectOptions, engine: &str) -> Option<Job> {
+    let engine = engine_kind(engine)?;
+    Some(Job {
         n,
         delay: options
             .delay
@@ -243,8 +235,43 @@ pub fn check_detect(
         rank: options.rank,
         modes: options.modes,
         engine,
-    };
-    check(&job, flag).map(|_| ())
+    })
+}
+
+/// The estimated peak memory in bytes of one window of `n` samples under
+/// `gearscope detect`'s options (`None` for an unknown engine name).
+pub fn estimate_detect(
+    n: usize,
+    options: &crate::pipeline::DetectOptions,
+    engine: &str,
+) -> Result<Option<f64>> {
+    match detect_job(n, options, engine) {
+        Some(job) => Ok(Some(job.estimate()?.bytes)),
+        None => Ok(None),
+    }
+}
+
+/// [`check`] for `gearscope detect`'s options (engine by name; an unknown
+/// name is left to the caller's own check).
+pub fn check_detect(
+    n: usize,
+    options: &crate::pipeline::DetectOptions,
+    engine: &str,
+    flag: Option<&str>,
+) -> Result<()> {
+    match detect_job(n, options, engine) {
+        Some(job) => check(&job, flag).map(|_| ()),
+        None => Ok(()),
+    }
+}
+
+/// The peak resident set size of this process so far (`VmHWM` of
+/// `/proc/self/status`) in bytes, if readable.
+pub fn process_peak_rss() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = text.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 #[cfg(test)]

@@ -138,6 +138,12 @@ impl Progress {
         self.bar.set_position(pos);
     }
 
+    /// Replaces the current stage's message on the bar (the stage keeps its
+    /// name in the timings), e.g. with counts of what is done.
+    pub fn set_message(&self, msg: impl Into<String>) {
+        self.bar.set_message(msg.into());
+    }
+
     /// Advances the position within the current stage.
     pub fn inc(&self, delta: u64) {
         self.bar.inc(delta);
@@ -183,8 +189,10 @@ fn spinner_style() -> ProgressStyle {
 }
 
 fn bar_style() -> ProgressStyle {
-    ProgressStyle::with_template("{spinner} {msg} [{elapsed}] {wide_bar} {pos}/{len} (eta {eta})")
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
+    ProgressStyle::with_template(
+        "{spinner} {msg} [{elapsed}] {wide_bar} {pos}/{len} ({per_sec}, eta {eta})",
+    )
+    .unwrap_or_else(|_| ProgressStyle::default_bar())
 }
 
 #[cfg(test)]

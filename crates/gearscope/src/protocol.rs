@@ -25,8 +25,9 @@ use crate::io::Signal;
 use crate::pipeline::{self, DetectOptions};
 use mrdmd::{ModeKind, Rank};
 
-/// The options of a detector run, shared by `detect` and `calibrate`.
-#[derive(Debug, Args, Clone, Default)]
+/// The options of a detector run, shared by `detect` and `calibrate`
+/// (serialised as `batch`'s record of what was asked).
+#[derive(Debug, Args, Clone, Default, serde::Serialize)]
 pub struct ProtocolArgs {
     /// A named protocol that sets window, delay, levels and rotation
     /// (`paper`: the paper's simulator configuration; `gfd-30hz`: the NREL

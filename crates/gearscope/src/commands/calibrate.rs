@@ -53,7 +53,7 @@ pub struct CalibrateArgs {
 }
 
 /// File extensions a directory input is searched for.
-const RECORDING_EXTENSIONS: &[&str] = &["csv", "npy", "wav", "txt", "dat", "gz"];
+pub const RECORDING_EXTENSIONS: &[&str] = &["csv", "npy", "wav", "txt", "dat", "gz"];
 
 /// Expands files, directories and glob patterns into a sorted, deduplicated
 /// list of files.

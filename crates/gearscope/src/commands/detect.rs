@@ -46,6 +46,18 @@ pub struct DetectArgs {
     /// Input signal: CSV, NPY, WAV or whitespace-separated text (optionally
     /// gzip-compressed, e.g. `.csv.gz`).
     pub input: PathBuf,
+    /// Detector options, calibration and figures (shared with `batch`).
+    #[command(flatten)]
+    pub run: DetectRunArgs,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The options of one detect run besides its input and output directory:
+/// `detect`'s and `batch`'s (which flattens them).
+#[derive(Debug, Args, Clone, Default)]
+pub struct DetectRunArgs {
     /// Detector options.
     #[command(flatten)]
     pub protocol: ProtocolArgs,
@@ -58,51 +70,141 @@ pub struct DetectArgs {
     /// Skip the figures.
     #[arg(long)]
     pub no_figures: bool,
-    /// Output directory (created if missing).
-    #[arg(long)]
-    pub out: PathBuf,
+}
+
+/// One recording made ready for the mrDMD: read, its protocol resolved, its
+/// windows planned ([`prepare`]); [`run_prepared`] analyses it.
+#[derive(Debug)]
+pub struct Prepared {
+    /// The signal.
+    pub signal: io::Signal,
+    /// The resolved protocol.
+    pub protocol: Protocol,
+    /// The `--calibration` file's calibration, when one was given.
+    pub explicit: Option<Calibration>,
+    /// The windows.
+    pub specs: Vec<recording::WindowSpec>,
+    /// Samples at the end that fill no window.
+    pub unanalysed: usize,
+}
+
+impl Prepared {
+    /// The engine's estimate of the mrDMD's peak memory in bytes (one window
+    /// at a time), `None` for an engine without an estimate.
+    pub fn memory_estimate(&self) -> anyhow::Result<Option<f64>> {
+        crate::memory::estimate_detect(
+            self.protocol.window,
+            &self.protocol.options,
+            &self.protocol.engine,
+        )
+    }
+
+    /// Refuses the run when the estimate exceeds the budget `flag`
+    /// ([`crate::memory::check_detect`]'s sentence).
+    pub fn check_memory(&self, flag: Option<&str>) -> anyhow::Result<()> {
+        crate::memory::check_detect(
+            self.protocol.window,
+            &self.protocol.options,
+            &self.protocol.engine,
+            flag,
+        )
+    }
+}
+
+/// What [`run_prepared`] returns: the `summary.json` it wrote and the
+/// messages `detect` prints on stderr (notes, warnings, the verdict).
+#[derive(Debug)]
+pub struct Report {
+    /// The summary, as written to `summary.json`.
+    pub summary: serde_json::Value,
+    /// The lines for stderr, in order.
+    pub messages: Vec<String>,
+}
+
+/// Reads the `--calibration` file of `opts`, when one is given.
+pub fn explicit_calibration(opts: &DetectRunArgs) -> anyhow::Result<Option<Calibration>> {
+    opts.calibration
+        .as_deref()
+        .map(read_calibration)
+        .transpose()
+}
+
+/// Resolves the protocol of `signal` under `opts` (and the calibration
+/// `explicit` read from `opts.calibration`) and plans its windows; no mrDMD.
+pub fn prepare(
+    signal: io::Signal,
+    opts: &DetectRunArgs,
+    explicit: Option<Calibration>,
+) -> anyhow::Result<Prepared> {
+    let protocol = opts.protocol.resolve(
+        &signal,
+        explicit.as_ref().and_then(|c| c.configuration.as_ref()),
+    )?;
+    engines::by_name(&protocol.engine)
+        .with_context(|| format!("unknown engine {:?}", protocol.engine))?;
+    let (specs, unanalysed) = recording::windows(signal.len(), protocol.window, protocol.hop);
+    if specs.is_empty() {
+        bail!(
+            "{} has {} samples, fewer than one window of {}",
+            signal.path.display(),
+            signal.len(),
+            protocol.window
+        );
+    }
+    Ok(Prepared {
+        signal,
+        protocol,
+        explicit,
+        specs,
+        unanalysed,
+    })
 }
 
 /// Runs `gearscope detect`.
 pub fn run(args: DetectArgs) -> anyhow::Result<()> {
     let mut progress = Progress::new();
     progress.stage("reading input");
-    args.protocol.validate()?;
-    let explicit = args
-        .calibration
-        .as_deref()
-        .map(read_calibration)
-        .transpose()?;
-    let preset = args.protocol.preset()?;
+    args.run.protocol.validate()?;
+    let explicit = explicit_calibration(&args.run)?;
+    let preset = args.run.protocol.preset()?;
     let signal = io::read_signal(
         &args.input,
-        args.protocol.column_sel(preset.as_ref()).as_ref(),
+        args.run.protocol.column_sel(preset.as_ref()).as_ref(),
     )?;
-    let protocol = args.protocol.resolve(
-        &signal,
-        explicit.as_ref().and_then(|c| c.configuration.as_ref()),
-    )?;
-    let engine = engines::by_name(&protocol.engine)
-        .with_context(|| format!("unknown engine {:?}", protocol.engine))?;
-    let (specs, unanalysed) = recording::windows(signal.len(), protocol.window, protocol.hop);
-    if specs.is_empty() {
-        bail!(
-            "{} has {} samples, fewer than one window of {}",
-            args.input.display(),
-            signal.len(),
-            protocol.window
-        );
-    }
+    let prepared = prepare(signal, &args.run, explicit)?;
     // the memory estimate before any work (one window at a time)
-    crate::memory::check_detect(
-        protocol.window,
-        &protocol.options,
-        &protocol.engine,
-        args.protocol.memory_budget.as_deref(),
-    )?;
+    prepared.check_memory(args.run.protocol.memory_budget.as_deref())?;
     io::ensure_out_dir(&args.out)?;
     let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
+    let report = run_prepared(prepared, &args.run, &args.out, progress)?;
+    for line in &report.messages {
+        eprintln!("{line}");
+    }
+    Ok(())
+}
+
+/// Analyses one prepared recording into the existing directory `out` (which
+/// the caller has locked): the mrDMD of every window, the verdict, the
+/// arrays, figures and `summary.json` (written last). `progress` records the
+/// stage timings that go into the summary.
+pub fn run_prepared(
+    prepared: Prepared,
+    opts: &DetectRunArgs,
+    out: &Path,
+    mut progress: Progress,
+) -> anyhow::Result<Report> {
+    let Prepared {
+        signal,
+        protocol,
+        explicit,
+        specs,
+        unanalysed,
+    } = prepared;
+    let engine = engines::by_name(&protocol.engine)
+        .with_context(|| format!("unknown engine {:?}", protocol.engine))?;
+    io::ensure_out_dir(out)?;
     let builtins = builtin_calibrations()?;
+    let mut messages = Vec::new();
 
     let m = specs.len();
     let mut results = Vec::with_capacity(m);
@@ -125,7 +227,7 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
         )?);
     }
 
-    let cal_name = args
+    let cal_name = opts
         .calibration
         .as_ref()
         .map(|p| p.display().to_string())
@@ -152,16 +254,16 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
     progress.stage("writing outputs");
     // summary.json is written last: removing the previous one before the
     // first new file means a summary.json always describes the files beside it
-    io::remove_previous(&args.out.join("summary.json"))?;
+    io::remove_previous(&out.join("summary.json"))?;
     let mut window_json = Vec::with_capacity(m);
     for (w, a) in results.iter().zip(&assessments) {
         let dir = if m == 1 {
-            args.out.clone()
+            out.to_path_buf()
         } else {
-            args.out.join(format!("window-{:03}", w.spec.index))
+            out.join(format!("window-{:03}", w.spec.index))
         };
         io::ensure_out_dir(&dir)?;
-        let outputs = write_window_outputs(&dir, &signal, w, &protocol, args.no_figures)?;
+        let outputs = write_window_outputs(&dir, &signal, w, &protocol, opts.no_figures)?;
         let choice = &choices[w.spec.index];
         window_json.push(window_summary(
             w, a, choice, &signal, &protocol, &outputs, m,
@@ -169,7 +271,7 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
     }
     let timings = progress.finish();
     let summary = summary_json(
-        &args,
+        opts,
         &signal,
         &protocol,
         &results,
@@ -180,43 +282,43 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
         unanalysed,
         &timings,
     );
-    io::write_json(args.out.join("summary.json"), &summary)?;
+    io::write_json(out.join("summary.json"), &summary)?;
 
     for w in &results {
         if let Some(note) = rounding_limited_note(&w.detection.decomposition) {
-            eprintln!("note: {note}");
+            messages.push(format!("note: {note}"));
         }
     }
     let first = &results[0].detection.decomposition;
     if let Some(from) = first.clamped_from {
-        eprintln!(
+        messages.push(format!(
             "warning: max_level {from} is too deep for {} snapshots; lowered to {} (PyDMD's rule)",
             first.n_snapshots, first.max_level
-        );
+        ));
     }
     if unanalysed > 0 {
-        eprintln!(
+        messages.push(format!(
             "note: the last {unanalysed} samples of {} do not fill a window of {} and are not analysed",
-            args.input.display(),
+            signal.path.display(),
             protocol.window
-        );
+        ));
     }
     let mrdmd_seconds: f64 = results
         .iter()
         .map(|w| w.detection.mrdmd_time.as_secs_f64())
         .sum();
-    eprintln!(
+    messages.push(format!(
         "wrote {} ({m} window{} of {} samples, {} snapshots of length {}, mrDMD {:.2} s)",
-        args.out.display(),
+        out.display(),
         if m == 1 { "" } else { "s" },
         protocol.window,
         first.n_snapshots,
         protocol.delay() + 1,
         mrdmd_seconds
-    );
+    ));
     if m > 1 {
         for (w, a) in results.iter().zip(&assessments) {
-            eprintln!(
+            messages.push(format!(
                 "window {} (samples {}..{}): {} ({})",
                 w.spec.index,
                 w.spec.start,
@@ -226,14 +328,14 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
                     || "no index".to_string(),
                     |d| format!("damage index {d:.1}")
                 )
-            );
+            ));
         }
     }
     let located = results
         .iter()
         .filter_map(|w| w.analysis.as_ref().ok())
         .find(|a| a.periodic && a.indicator.location_deg.is_some());
-    eprintln!(
+    messages.push(format!(
         "verdict: {} ({}{})",
         overall.verdict.name(),
         match (m, results[0].damage_index()) {
@@ -248,15 +350,15 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
             _ => String::new(),
         },
         overall.reason
-    );
+    ));
     if let Some(a) = located {
-        eprintln!(
+        messages.push(format!(
             "located: repeating once per revolution at {:.1}° in {} revolutions",
             a.indicator.location_deg.unwrap_or(f64::NAN),
             a.periodic_revolutions
-        );
+        ));
     }
-    Ok(())
+    Ok(Report { summary, messages })
 }
 
 /// Writes one window's arrays and figures into `dir`; returns the file names.
@@ -520,7 +622,7 @@ fn window_summary(
 
 #[allow(clippy::too_many_arguments)]
 fn summary_json(
-    args: &DetectArgs,
+    opts: &DetectRunArgs,
     signal: &io::Signal,
     protocol: &Protocol,
     results: &[WindowResult],
@@ -550,8 +652,8 @@ fn summary_json(
         "hop": protocol.hop,
         "teeth": protocol.teeth,
         "samples_per_rev": protocol.samples_per_rev,
-        "preset": args.protocol.preset,
-        "calibration_file": args.calibration.as_ref().map(|p| p.display().to_string()),
+        "preset": opts.protocol.preset,
+        "calibration_file": opts.calibration.as_ref().map(|p| p.display().to_string()),
         "sources": protocol.sources,
     });
     let recording = json!({

@@ -196,7 +196,7 @@ impl Table {
 }
 
 /// `t`, `time` or `angle_deg` (any case): a column that is not the signal.
-fn is_aux_name(n: &str) -> bool {
+pub(crate) fn is_aux_name(n: &str) -> bool {
     n.eq_ignore_ascii_case("t")
         || n.eq_ignore_ascii_case("time")
         || n.eq_ignore_ascii_case("angle_deg")

@@ -64,6 +64,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 pub use atomic::{write_atomic, write_atomic_with};
+pub(crate) use columns::is_aux_name;
 pub use columns::ColumnSel;
 pub use gzip::MAX_DECOMPRESSED_BYTES;
 pub use write::{
