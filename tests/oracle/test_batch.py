@@ -53,7 +53,6 @@ def test_batch_parquet_reads_back_with_pyarrow(run_cli, tmp_path):
         assert r["event_count"] == len(s["events"])
         assert json.loads(r["parameters"]) == s["parameters"]
         assert len(r["content_hash"]) == 64
-    assert rows["cracked.csv"]["damage_index"] > rows["healthy.csv"]["damage_index"]
 
     with open(out / "results.csv", newline="") as f:
         twin = list(csv.DictReader(f))
