@@ -31,7 +31,7 @@ make_set() { # DIR COUNT STEP
   for i in $(seq 1 "$count"); do
     local seed=$((5000 + i)) crack=()
     [ $((i % 2)) -eq 0 ] && crack=(--crack)
-    "$bin" simulate --wind 13 --seed "$seed" "${crack[@]}" --out "$work/full.csv" 2>/dev/null
+    "$bin" simulate --wind 13 --seed "$seed" "${crack[@]}" --out "$work/full.csv" >/dev/null
     awk -v s="$step" 'NR == 1 || (NR - 2) % s == 0' "$work/full.csv" >"$dir/r$i.csv"
   done
   rm -f "$work/full.csv"
