@@ -144,6 +144,16 @@ impl Progress {
         self.bar.set_message(msg.into());
     }
 
+    /// Prints a line on stderr above the bar while it is drawn, plainly
+    /// otherwise.
+    pub fn println(&self, line: impl AsRef<str>) {
+        if self.is_visible() {
+            self.bar.println(line.as_ref());
+        } else {
+            eprintln!("{}", line.as_ref());
+        }
+    }
+
     /// Advances the position within the current stage.
     pub fn inc(&self, delta: u64) {
         self.bar.inc(delta);

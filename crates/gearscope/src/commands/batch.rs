@@ -537,7 +537,6 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
     progress.stage_with_len("batch", total as u64);
     progress.set_message(format!("done 0, failed 0, remaining {total}"));
     let results: Mutex<Vec<(usize, Row)>> = Mutex::new(Vec::with_capacity(total));
-    let quiet = !progress.is_visible();
     std::thread::scope(|scope| {
         for _ in 0..jobs.min(total) {
             scope.spawn(|| loop {
@@ -567,38 +566,37 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
                     }
                 }
                 let nd = done.fetch_add(1, Ordering::SeqCst) + 1;
-                let nf = failed.load(Ordering::SeqCst) + usize::from(!row.is_ok());
-                if !row.is_ok() {
-                    failed.fetch_add(1, Ordering::SeqCst);
-                }
+                let nf = if row.is_ok() {
+                    failed.load(Ordering::SeqCst)
+                } else {
+                    failed.fetch_add(1, Ordering::SeqCst) + 1
+                };
                 progress.inc(1);
                 progress.set_message(format!(
                     "done {}, failed {nf}, remaining {}",
                     nd - nf,
                     total - nd
                 ));
-                if quiet || !progress.is_visible() {
-                    let channel = if row.channel.is_empty() {
-                        String::new()
-                    } else {
-                        format!(" ({})", row.channel)
-                    };
-                    if row.is_ok() {
-                        eprintln!(
-                            "[{nd}/{total}] {}{channel}: {}{} in {:.1} s",
-                            row.recording,
-                            row.verdict.as_deref().unwrap_or("?"),
-                            row.damage_index
-                                .map_or(String::new(), |d| format!(", damage index {d:.1}")),
-                            row.run_time_seconds
-                        );
-                    } else {
-                        eprintln!(
-                            "[{nd}/{total}] {}{channel}: failed: {}",
-                            row.recording, row.error
-                        );
-                    }
-                }
+                let channel = if row.channel.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", row.channel)
+                };
+                progress.println(if row.is_ok() {
+                    format!(
+                        "[{nd}/{total}] {}{channel}: {}{} in {:.1} s",
+                        row.recording,
+                        row.verdict.as_deref().unwrap_or("?"),
+                        row.damage_index
+                            .map_or(String::new(), |d| format!(", damage index {d:.1}")),
+                        row.run_time_seconds
+                    )
+                } else {
+                    format!(
+                        "[{nd}/{total}] {}{channel}: failed: {}",
+                        row.recording, row.error
+                    )
+                });
                 results
                     .lock()
                     .unwrap_or_else(|e| e.into_inner())
@@ -670,7 +668,9 @@ mod tests {
         std::thread::scope(|s| {
             let h = s.spawn(|| {
                 let _c = b.acquire(6.0);
-                b.state.lock().unwrap().used
+                // a local: the guard is dropped before _c, whose drop locks too
+                let used = b.state.lock().unwrap().used;
+                used
             });
             std::thread::sleep(std::time::Duration::from_millis(50));
             assert_eq!(b.state.lock().unwrap().used, 6.0, "the second waits");
