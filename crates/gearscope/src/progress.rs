@@ -138,6 +138,22 @@ impl Progress {
         self.bar.set_position(pos);
     }
 
+    /// Replaces the current stage's message on the bar (the stage keeps its
+    /// name in the timings), e.g. with counts of what is done.
+    pub fn set_message(&self, msg: impl Into<String>) {
+        self.bar.set_message(msg.into());
+    }
+
+    /// Prints a line on stderr above the bar while it is drawn, plainly
+    /// otherwise.
+    pub fn println(&self, line: impl AsRef<str>) {
+        if self.is_visible() {
+            self.bar.println(line.as_ref());
+        } else {
+            eprintln!("{}", line.as_ref());
+        }
+    }
+
     /// Advances the position within the current stage.
     pub fn inc(&self, delta: u64) {
         self.bar.inc(delta);
@@ -183,8 +199,10 @@ fn spinner_style() -> ProgressStyle {
 }
 
 fn bar_style() -> ProgressStyle {
-    ProgressStyle::with_template("{spinner} {msg} [{elapsed}] {wide_bar} {pos}/{len} (eta {eta})")
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
+    ProgressStyle::with_template(
+        "{spinner} {msg} [{elapsed}] {wide_bar} {pos}/{len} ({per_sec}, eta {eta})",
+    )
+    .unwrap_or_else(|_| ProgressStyle::default_bar())
 }
 
 #[cfg(test)]

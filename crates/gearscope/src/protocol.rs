@@ -25,8 +25,9 @@ use crate::io::Signal;
 use crate::pipeline::{self, DetectOptions};
 use mrdmd::{ModeKind, Rank};
 
-/// The options of a detector run, shared by `detect` and `calibrate`.
-#[derive(Debug, Args, Clone, Default)]
+/// The options of a detector run, shared by `detect` and `calibrate`
+/// (serialised as `batch`'s record of what was asked).
+#[derive(Debug, Args, Clone, Default, serde::Serialize)]
 pub struct ProtocolArgs {
     /// A named protocol that sets window, delay, levels and rotation
     /// (`paper`: the paper's simulator configuration; `gfd-30hz`: the NREL
@@ -304,13 +305,25 @@ impl ProtocolArgs {
         path: &std::path::Path,
         preset: Option<&Preset>,
     ) -> anyhow::Result<Signal> {
-        let table = crate::io::read_table(path)?;
-        let table = match self.layout.as_deref().or(preset.and_then(|p| p.layout)) {
-            None => table,
-            Some("phm09") => crate::io::apply_phm09_layout(table)?,
-            Some(other) => bail!("unknown layout {other:?}; the known layout is phm09"),
-        };
+        let table = self.read_table(path, preset)?;
         Ok(table.into_signal(self.column_sel(preset).as_ref())?)
+    }
+
+    /// Reads every column of the input, named by the layout (option, else
+    /// the preset's) when there is one.
+    pub fn read_table(
+        &self,
+        path: &std::path::Path,
+        preset: Option<&Preset>,
+    ) -> anyhow::Result<crate::io::Table> {
+        let table = crate::io::read_table(path)?;
+        Ok(
+            match self.layout.as_deref().or(preset.and_then(|p| p.layout)) {
+                None => table,
+                Some("phm09") => crate::io::apply_phm09_layout(table)?,
+                Some(other) => bail!("unknown layout {other:?}; the known layout is phm09"),
+            },
+        )
     }
 
     /// The preset, when one is named.

@@ -53,7 +53,7 @@ pub struct CalibrateArgs {
 }
 
 /// File extensions a directory input is searched for.
-const RECORDING_EXTENSIONS: &[&str] = &[
+pub const RECORDING_EXTENSIONS: &[&str] = &[
     "csv", "npy", "wav", "txt", "dat", "gz", "mat", "h5", "hdf5", "tdms", "parquet",
 ];
 

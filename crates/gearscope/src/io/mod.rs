@@ -102,6 +102,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 pub use atomic::{write_atomic, write_atomic_with};
+pub(crate) use columns::is_aux_name;
 pub use columns::ColumnSel;
 pub use gzip::MAX_DECOMPRESSED_BYTES;
 pub use phm09::{apply_phm09_layout, PHM09_COLUMNS, PHM09_SAMPLE_RATE};
