@@ -7,6 +7,8 @@
 //! [`DenseEngine`] materialises the Hankel matrix and runs [`Mrdmd`]; it is
 //! the reference that structure-exploiting engines are tested against.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use faer::{c64, Mat};
 
 use crate::error::{Error, Result};
@@ -212,6 +214,32 @@ pub trait TimeDelayMrdmd: Send + Sync {
         options: &MrdmdOptions,
         request: &Request,
     ) -> Result<Decomposition>;
+    /// [`TimeDelayMrdmd::decompose`] that returns [`Error::Cancelled`] once
+    /// `cancel` is set: the engines check it before every level and every
+    /// bin, so a cancel takes effect within one bin's fit. A run that is not
+    /// cancelled gives, bit for bit, what `decompose` gives. The default
+    /// checks only before and after the whole run.
+    fn decompose_cancellable(
+        &self,
+        signal: &[f64],
+        delay: usize,
+        options: &MrdmdOptions,
+        request: &Request,
+        cancel: &AtomicBool,
+    ) -> Result<Decomposition> {
+        check_cancel(Some(cancel))?;
+        let out = self.decompose(signal, delay, options, request)?;
+        check_cancel(Some(cancel))?;
+        Ok(out)
+    }
+}
+
+/// `Err(Error::Cancelled)` when `cancel` is given and set.
+pub(crate) fn check_cancel(cancel: Option<&AtomicBool>) -> Result<()> {
+    match cancel {
+        Some(c) if c.load(Ordering::Relaxed) => Err(Error::Cancelled),
+        _ => Ok(()),
+    }
 }
 
 /// Checks signal, delay and requested snapshots; returns `(rows, n_snapshots)`.
@@ -245,13 +273,35 @@ impl TimeDelayMrdmd for DenseEngine {
         options: &MrdmdOptions,
         request: &Request,
     ) -> Result<Decomposition> {
+        self.decompose_impl(signal, delay, options, request, None)
+    }
+
+    fn decompose_cancellable(
+        &self,
+        signal: &[f64],
+        delay: usize,
+        options: &MrdmdOptions,
+        request: &Request,
+        cancel: &AtomicBool,
+    ) -> Result<Decomposition> {
+        self.decompose_impl(signal, delay, options, request, Some(cancel))
+    }
+}
+
+impl DenseEngine {
+    fn decompose_impl(
+        &self,
+        signal: &[f64],
+        delay: usize,
+        options: &MrdmdOptions,
+        request: &Request,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<Decomposition> {
         let (_, n_snapshots) = validate(signal, delay, request)?;
+        check_cancel(cancel)?;
         let data = hankel(signal, delay)?;
-        let fit = if request.all_bins {
-            Mrdmd::fit(data.as_ref(), options)?
-        } else {
-            Mrdmd::fit_for_columns(data.as_ref(), options, &request.snapshots)?
-        };
+        let columns = (!request.all_bins).then_some(request.snapshots.as_slice());
+        let fit = Mrdmd::fit_impl(data.as_ref(), options, columns, cancel)?;
         let levels = fit
             .levels()
             .iter()

@@ -44,6 +44,10 @@ pub enum Error {
     /// A linear-algebra kernel did not converge.
     #[error("{0} did not converge")]
     NoConvergence(&'static str),
+    /// The caller's cancel flag was set
+    /// ([`crate::TimeDelayMrdmd::decompose_cancellable`]); checked between bins.
+    #[error("the mrDMD was cancelled")]
+    Cancelled,
 }
 
 /// Result alias of the crate.

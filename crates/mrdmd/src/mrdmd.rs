@@ -16,10 +16,13 @@
 //! (paper eq. (formal_version)); the per-level component of §4.2 is
 //! `p_i^l`, the level-`l` term of that sum; the residual is `r_i = ỹ_i − ŷ_i`.
 
+use std::sync::atomic::AtomicBool;
+
 use faer::{Mat, MatRef};
 use rayon::prelude::*;
 
 use crate::dmd::{check_finite, eig_ln, Dmd, DmdOptions};
+use crate::engine::check_cancel;
 use crate::error::{Error, Result};
 
 /// Options of the multi-resolution DMD.
@@ -183,7 +186,7 @@ pub struct Mrdmd {
 impl Mrdmd {
     /// Fits every bin of every level (PyDMD's `MrDMD.fit`).
     pub fn fit(data: MatRef<'_, f64>, options: &MrdmdOptions) -> Result<Mrdmd> {
-        Self::fit_impl(data, options, None)
+        Self::fit_impl(data, options, None, None)
     }
 
     /// Fits only the bins that the reconstruction of the given columns
@@ -194,13 +197,17 @@ impl Mrdmd {
         options: &MrdmdOptions,
         columns: &[usize],
     ) -> Result<Mrdmd> {
-        Self::fit_impl(data, options, Some(columns))
+        Self::fit_impl(data, options, Some(columns), None)
     }
 
-    fn fit_impl(
+    /// [`Mrdmd::fit`] (`columns` `None`) or [`Mrdmd::fit_for_columns`],
+    /// returning [`Error::Cancelled`] once `cancel` is set (checked before
+    /// every level and every bin).
+    pub(crate) fn fit_impl(
         data: MatRef<'_, f64>,
         options: &MrdmdOptions,
         columns: Option<&[usize]>,
+        cancel: Option<&AtomicBool>,
     ) -> Result<Mrdmd> {
         options.validate()?;
         let (m, n) = data.shape();
@@ -232,6 +239,7 @@ impl Mrdmd {
         let mut work: Mat<f64> = data.to_owned();
         let mut levels = Vec::with_capacity(max_level + 1);
         for l in 0..=max_level {
+            check_cancel(cancel)?;
             let todo: Vec<(usize, usize, usize)> = all_bins[l]
                 .iter()
                 .enumerate()
@@ -242,6 +250,7 @@ impl Mrdmd {
             let fitted: Vec<Result<Bin>> = todo
                 .par_iter()
                 .map(|&(j, start, len)| {
+                    check_cancel(cancel)?;
                     let dmd = Dmd::fit_unchecked(wref.subcols(start, len), &options.dmd)?;
                     let slow = slow_mode_indices(&dmd, options.max_cycles, len);
                     Ok(Bin {

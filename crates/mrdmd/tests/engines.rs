@@ -771,3 +771,57 @@ fn deflated_gram_fits_match_dense() {
         "only {deflated} bins fitted from the deflated Gram"
     );
 }
+
+/// The cancel flag (`decompose_cancellable`): unset, both engines give bit
+/// for bit what `decompose` gives (residuals, components, every bin's
+/// eigenvalues, amplitudes and rank); set, they return `Error::Cancelled`
+/// without fitting.
+#[test]
+fn cancellable_runs_are_bit_identical_and_a_set_flag_cancels() {
+    use std::sync::atomic::AtomicBool;
+    let y = gear_like(3000, 41);
+    let opts = options(Rank::OptimalHardThreshold, ModeKind::Projected, 5);
+    let every_bin = Request {
+        snapshots: vec![0, 17],
+        all_bins: true,
+        components: true,
+        modes: false,
+    };
+    let engines: [(&str, Box<dyn TimeDelayMrdmd>); 2] = [
+        ("dense", Box::new(DenseEngine)),
+        ("hankel", Box::new(HankelEngine::default())),
+    ];
+    for (name, engine) in &engines {
+        for request in [Request::default(), every_bin.clone()] {
+            let plain = engine.decompose(&y, 2000, &opts, &request).unwrap();
+            let unset = AtomicBool::new(false);
+            let watched = engine
+                .decompose_cancellable(&y, 2000, &opts, &request, &unset)
+                .unwrap();
+            let what = format!("{name}, all bins {}", request.all_bins);
+            assert_eq!(plain.residuals, watched.residuals, "{what}");
+            assert_eq!(plain.components, watched.components, "{what}");
+            assert_eq!(plain.levels.len(), watched.levels.len(), "{what}");
+            for (a, b) in plain
+                .levels
+                .iter()
+                .flatten()
+                .zip(watched.levels.iter().flatten())
+            {
+                assert_eq!(
+                    (a.level, a.index, a.rank),
+                    (b.level, b.index, b.rank),
+                    "{what}"
+                );
+                assert_eq!(a.eigenvalues, b.eigenvalues, "{what}");
+                assert_eq!(a.slow_amplitudes, b.slow_amplitudes, "{what}");
+            }
+            let set = AtomicBool::new(true);
+            let e = engine
+                .decompose_cancellable(&y, 2000, &opts, &request, &set)
+                .unwrap_err();
+            assert_eq!(e, mrdmd::Error::Cancelled, "{what}");
+            assert_eq!(e.to_string(), "the mrDMD was cancelled");
+        }
+    }
+}

@@ -123,6 +123,8 @@ mod refine;
 mod speculation;
 mod trace;
 
+use std::sync::atomic::AtomicBool;
+
 use faer::Mat;
 
 use crate::engine::{Decomposition, Request, TimeDelayMrdmd};
@@ -214,6 +216,19 @@ impl TimeDelayMrdmd for HankelEngine {
         request: &Request,
     ) -> Result<Decomposition> {
         self.decompose_in_passes(signal, delay, options, request, PassSettings::default())
+            .map(|(decomposition, _)| decomposition)
+    }
+
+    fn decompose_cancellable(
+        &self,
+        signal: &[f64],
+        delay: usize,
+        options: &MrdmdOptions,
+        request: &Request,
+        cancel: &AtomicBool,
+    ) -> Result<Decomposition> {
+        let settings = PassSettings::cancellable(cancel);
+        self.decompose_in_passes(signal, delay, options, request, settings)
             .map(|(decomposition, _)| decomposition)
     }
 }

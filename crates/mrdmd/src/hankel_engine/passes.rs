@@ -24,7 +24,7 @@ use super::outputs::FittedBin;
 use super::speculation::{Beside, Speculation, SpeculativeFits, SPECULATE_MIN_RANK};
 use super::trace::trace_on;
 use super::HankelEngine;
-use crate::engine::{validate, Decomposition, Request, TimeDelayMrdmd};
+use crate::engine::{check_cancel, validate, Decomposition, Request, TimeDelayMrdmd};
 use crate::error::{Error, Result};
 use crate::mrdmd::{array_split, effective_max_level, needed_bins, MrdmdOptions};
 
@@ -105,7 +105,7 @@ fn refits_needed(
 /// How [`HankelEngine::decompose_in_passes`] runs: always the defaults, but
 /// for tests that check the result does not depend on them.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct PassSettings {
+pub(super) struct PassSettings<'c> {
     /// Whether a later pass resumes from the previous pass's fits at its
     /// first forced level.
     reuse: bool,
@@ -117,14 +117,28 @@ pub(super) struct PassSettings {
     /// eigenvalues show slow modes (otherwise only the level loop's check
     /// discards its fits).
     cancel_on_slow: bool,
+    /// The caller's cancel flag ([`TimeDelayMrdmd::decompose_cancellable`]),
+    /// checked before every level and every bin.
+    cancel: Option<&'c AtomicBool>,
 }
 
-impl Default for PassSettings {
-    fn default() -> PassSettings {
+impl Default for PassSettings<'_> {
+    fn default() -> Self {
         PassSettings {
             reuse: true,
             speculate_min_rank: SPECULATE_MIN_RANK,
             cancel_on_slow: true,
+            cancel: None,
+        }
+    }
+}
+
+impl<'c> PassSettings<'c> {
+    /// The defaults with the caller's cancel flag.
+    pub(super) fn cancellable(cancel: &'c AtomicBool) -> Self {
+        PassSettings {
+            cancel: Some(cancel),
+            ..PassSettings::default()
         }
     }
 }
@@ -149,7 +163,7 @@ impl HankelEngine {
         delay: usize,
         options: &MrdmdOptions,
         request: &Request,
-        settings: PassSettings,
+        settings: PassSettings<'_>,
     ) -> Result<(Decomposition, PassStats)> {
         let (_, n_snapshots) = validate(signal, delay, request)?;
         options.validate()?;
@@ -207,6 +221,7 @@ impl HankelEngine {
             // a level before
             let mut carried: SpeculativeFits = Vec::new();
             for l in 0..=max_level {
+                check_cancel(settings.cancel)?;
                 let before = prior.next();
                 let todo: Vec<(usize, usize, usize, usize)> = all[l]
                     .iter()
@@ -252,7 +267,9 @@ impl HankelEngine {
                         let speculative_fit = |cancel: &AtomicBool| {
                             let mut out: SpeculativeFits = Vec::new();
                             for &b in &chain {
-                                if cancel.load(Ordering::Relaxed) {
+                                if cancel.load(Ordering::Relaxed)
+                                    || check_cancel(settings.cancel).is_err()
+                                {
                                     break;
                                 }
                                 let fit = fit_bin(
@@ -299,6 +316,7 @@ impl HankelEngine {
                                 if let Some(done) = done {
                                     return done;
                                 }
+                                check_cancel(settings.cancel)?;
                                 let key = (b.0, b.1);
                                 let force = force_of(forced, key);
                                 match old {
