@@ -4,11 +4,18 @@
 # 1. formatting check;
 # 2. every Rust test (unit, integration, CLI) in release mode;
 # 3. a Python virtual environment (.venv) with the pinned oracles
-#    (tests/oracle/requirements.txt: numpy, scipy, PyDMD, PyEMD, pytest);
-# 4. the Python extension, staged into target/python;
-# 5. the oracle tests: gearscope beside PyDMD, scipy and PyEMD;
-# 6. the examples: crates/*/examples after the Rust tests, examples/python
-#    after the oracle tests.
+#    (tests/oracle/requirements.txt: numpy, scipy, PyDMD, PyEMD, pytest,
+#    maturin, matplotlib);
+# 4. the Python package as a wheel (maturin, reusing the Rust build in
+#    $CARGO_TARGET_DIR), installed into .venv: every Python test runs
+#    against the installed package, nothing is put on PYTHONPATH;
+# 5. the oracle tests (gearscope beside PyDMD, scipy and PyEMD) and the
+#    tests of the Python API (tests/python);
+# 6. a fresh virtual environment that installs the package the way a user
+#    does (`pip install ./crates/gearscope-py`) and runs one fit and one
+#    detection with nothing but its own site-packages;
+# 7. the examples: crates/*/examples after the Rust tests, examples/python
+#    after the Python tests.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -51,13 +58,22 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --disable-pip-version-check -r tests/oracle/requirements.txt
 
-step "Python extension (gearscope._core)"
-stage="$target/python"
-CARGO_TARGET_DIR="$target" scripts/build_py.sh "$stage" >/dev/null
+step "Python package: one wheel (maturin build --release), installed into .venv"
+wheels="$target/wheels"
+rm -rf "$wheels"
+CARGO_TARGET_DIR="$target" .venv/bin/maturin build --release --quiet \
+  --manifest-path crates/gearscope-py/Cargo.toml --out "$wheels" \
+  --interpreter .venv/bin/python
+wheel="$(ls "$wheels"/gearscope-*.whl)"
+.venv/bin/python -m pip install -q --disable-pip-version-check --force-reinstall --no-deps "$wheel"
 
-step "oracle tests (PyDMD, scipy, PyEMD)"
-GEARSCOPE_BIN="$target/release/gearscope" PYTHONPATH="$stage" \
-  .venv/bin/python -m pytest -q -p no:cacheprovider tests/oracle
+step "oracle tests (PyDMD, scipy, PyEMD) and the Python API tests, against the installed package"
+GEARSCOPE_BIN="$target/release/gearscope" \
+  .venv/bin/python -m pytest -q -p no:cacheprovider tests/oracle tests/python
 
-step "Python example (examples/python/detect.py)"
-PYTHONPATH="$stage" .venv/bin/python examples/python/detect.py
+step "fresh virtual environment: pip install ./crates/gearscope-py, one fit, one detection"
+CARGO_TARGET_DIR="$target" scripts/fresh_venv_check.sh .venv/bin/python
+
+step "Python examples (examples/python)"
+.venv/bin/python examples/python/detect.py
+GEARSCOPE_FIGURES="$target/python-examples" .venv/bin/python examples/python/paper_figure.py

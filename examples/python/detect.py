@@ -1,4 +1,5 @@
-"""Detect a cracked tooth in a short simulated signal with gearscope._core.
+"""Detect a cracked tooth in a short simulated signal with gearscope._core
+(the native functions; examples/python/paper_figure.py uses the public API).
 
 Simulates the first 6000 samples of the steady-load scenarios, healthy and
 cracked (0 to 161 degrees of the damaged gear, one crack hit at 67 degrees),
@@ -6,8 +7,8 @@ runs the mrDMD residual pipeline (paper Algorithm 2: delay 4800, L = 7, the
 hankel engine) and the damage index on |H(r_0)|, and checks that the cracked
 index is the larger and that the crack is located within 10 degrees of 67.
 
-Run with the staged extension (scripts/build_py.sh DIR):
-    PYTHONPATH=DIR python3 examples/python/detect.py
+Run with the installed package (pip install ./crates/gearscope-py):
+    python3 examples/python/detect.py
 """
 import gearscope
 

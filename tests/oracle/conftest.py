@@ -1,7 +1,8 @@
 """Shared fixtures of the oracle tests.
 
-gearscope is imported from the staged Python package (scripts/build_py.sh,
-on PYTHONPATH) and the CLI binary is found through $GEARSCOPE_BIN.
+gearscope is imported from the installed package (scripts/test.sh installs
+the wheel into .venv; by hand: pip install ./crates/gearscope-py) and the CLI
+binary is found through $GEARSCOPE_BIN.
 """
 import os
 import shutil

@@ -12,9 +12,9 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-fn err(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
+use crate::convert::samples;
+use crate::error::value_error as err;
+use crate::interrupt::{interruptible, Watched};
 
 fn to_faer(x: &PyReadonlyArray2<'_, f64>) -> faer::Mat<f64> {
     let a = x.as_array();
@@ -40,7 +40,7 @@ fn mode_kind(exact: bool) -> ModeKind {
     }
 }
 
-fn engine_of(name: &str) -> PyResult<Box<dyn TimeDelayMrdmd>> {
+pub(crate) fn engine_of(name: &str) -> PyResult<Box<dyn TimeDelayMrdmd>> {
     gearscope::engines::by_name(name).ok_or_else(|| {
         PyValueError::new_err(format!(
             "unknown engine {name:?}; known engines: {}",
@@ -80,7 +80,7 @@ fn dmd<'py>(
     Ok(d)
 }
 
-fn bin_dict<'py>(py: Python<'py>, b: &BinSummary) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn bin_dict<'py>(py: Python<'py>, b: &BinSummary) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("level", b.level)?;
     d.set_item("index", b.index)?;
@@ -148,7 +148,12 @@ fn mrdmd_fit<'py>(
     Ok(d)
 }
 
-fn decomposition_dict<'py>(py: Python<'py>, dec: &Decomposition) -> PyResult<Bound<'py, PyDict>> {
+/// The decomposition as a dict; the residual vectors move into numpy
+/// without a copy.
+pub(crate) fn decomposition_dict(
+    py: Python<'_>,
+    dec: Decomposition,
+) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("engine", dec.engine)?;
     d.set_item("delay", dec.delay)?;
@@ -165,16 +170,17 @@ fn decomposition_dict<'py>(py: Python<'py>, dec: &Decomposition) -> PyResult<Bou
     }
     d.set_item("levels", levels)?;
     let res = PyDict::new(py);
-    for (i, r) in &dec.residuals {
-        res.set_item(*i, r.clone().into_pyarray(py))?;
+    for (i, r) in dec.residuals {
+        res.set_item(i, r.into_pyarray(py))?;
     }
     d.set_item("residuals", res)?;
     let comps = PyDict::new(py);
-    for (i, per_level) in &dec.components {
+    for (i, per_level) in dec.components {
         let rows = per_level.len();
         let cols = per_level.first().map_or(0, |v| v.len());
-        let arr = Array2::from_shape_fn((rows, cols), |(l, k)| per_level[l][k]);
-        comps.set_item(*i, arr.into_pyarray(py))?;
+        let flat: Vec<f64> = per_level.into_iter().flatten().collect();
+        let arr = Array2::from_shape_vec((rows, cols), flat).map_err(err)?;
+        comps.set_item(i, arr.into_pyarray(py))?;
     }
     d.set_item("components", comps)?;
     Ok(d)
@@ -202,7 +208,7 @@ fn time_delay_mrdmd<'py>(
     modes: bool,
     engine: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let y = signal.as_slice().map_err(err)?.to_vec();
+    let y = samples(&signal);
     let opts = MrdmdOptions {
         dmd: DmdOptions {
             rank: rank_of(svd_rank)?,
@@ -218,10 +224,11 @@ fn time_delay_mrdmd<'py>(
         modes,
     };
     let eng = engine_of(engine)?;
-    let dec = py
-        .detach(|| eng.decompose(&y, delay, &opts, &request))
-        .map_err(err)?;
-    decomposition_dict(py, &dec)
+    let dec = interruptible(py, |cancel| {
+        eng.decompose_cancellable(&y, delay, &opts, &request, cancel)
+    })?
+    .map_err(err)?;
+    decomposition_dict(py, dec)
 }
 
 /// Algorithm 2: the residual `r_i` of the mrDMD slow-mode reconstruction and
@@ -242,7 +249,7 @@ fn detect<'py>(
     dt: f64,
     engine: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let y = signal.as_slice().map_err(err)?.to_vec();
+    let y = samples(&signal);
     let opts = DetectOptions {
         delay,
         max_level,
@@ -254,20 +261,22 @@ fn detect<'py>(
         components: false,
     };
     let eng = engine_of(engine)?;
-    let det = py
-        .detach(|| pipeline::detect(&y, &opts, eng.as_ref()))
-        .map_err(err)?;
+    let det = interruptible(py, |cancel| {
+        let watched = Watched {
+            inner: eng.as_ref(),
+            cancel,
+        };
+        pipeline::detect(&y, &opts, &watched)
+    })?
+    .map_err(err)?;
     let d = PyDict::new(py);
     d.set_item("delay", det.delay)?;
-    d.set_item("residual", det.residual.clone().into_pyarray(py))?;
-    d.set_item("amplitude", det.amplitude.clone().into_pyarray(py))?;
-    d.set_item(
-        "squared_amplitude",
-        det.squared_amplitude.clone().into_pyarray(py),
-    )?;
-    d.set_item("phase", det.phase.clone().into_pyarray(py))?;
-    d.set_item("frequency", det.frequency.clone().into_pyarray(py))?;
-    d.set_item("decomposition", decomposition_dict(py, &det.decomposition)?)?;
+    d.set_item("residual", det.residual.into_pyarray(py))?;
+    d.set_item("amplitude", det.amplitude.into_pyarray(py))?;
+    d.set_item("squared_amplitude", det.squared_amplitude.into_pyarray(py))?;
+    d.set_item("phase", det.phase.into_pyarray(py))?;
+    d.set_item("frequency", det.frequency.into_pyarray(py))?;
+    d.set_item("decomposition", decomposition_dict(py, det.decomposition)?)?;
     Ok(d)
 }
 

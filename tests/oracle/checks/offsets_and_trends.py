@@ -11,7 +11,7 @@ each case's fits per level (g gram, r refined, e explicit) where r_0 is
 above 1e-7, then the totals. Not collected by pytest; run with gearscope
 importable:
 
-    PYTHONPATH=<stage> .venv/bin/python tests/oracle/checks/offsets_and_trends.py [seed] [signals]
+    .venv/bin/python tests/oracle/checks/offsets_and_trends.py [seed] [signals]
 """
 import sys
 import warnings

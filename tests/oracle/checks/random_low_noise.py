@@ -7,7 +7,7 @@ give r_0 < 1e-6 and the same counts. Prints the number of cases, the worst
 r_0 difference and every miss. Not collected by pytest (slow); run from
 tests/oracle with gearscope importable:
 
-    PYTHONPATH=<stage> ../../.venv/bin/python checks/random_low_noise.py [seeds]
+    ../../.venv/bin/python checks/random_low_noise.py [seeds]
 """
 import os
 import sys

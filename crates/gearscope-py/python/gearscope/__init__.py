@@ -1,10 +1,26 @@
-"""gearscope: damage detection in wind-turbine gearboxes with the mrDMD.
+"""gearscope: damage detection in wind-turbine gearboxes with the
+multi-resolution dynamic mode decomposition of a time-delay embedding
+(Climaco, Garcke & Iza-Teran).
 
-A pure-Python API over the private native module ``gearscope._core``.
+The API is pure Python over the private native module ``gearscope._core``:
+
+- :func:`detect`: the paper's Algorithm 2 with the command line's automated
+  index and calibrated verdict, returning a :class:`DetectionResult`;
+- :class:`TimeDelayMrDMD`: the mrDMD of a time-delay embedding, its
+  residuals ``r_i`` and components ``p_i^l``;
+- :mod:`gearscope.gearsim` (the gearbox simulator), :mod:`gearscope.sigproc`
+  (Hilbert transform, spectra, TSA, EMD, peaks), :mod:`gearscope.detection`
+  (damage index, calibration, ROC).
 """
-from gearscope import _core  # noqa: F401
-from gearscope import sigproc  # noqa: F401
-from gearscope import gearsim  # noqa: F401
-from gearscope import detection  # noqa: F401
+from gearscope import _core
+from gearscope import detection, gearsim, sigproc
+from gearscope.pipeline import Configuration, DetectionResult, Event, LevelSummary, detect
+from gearscope.timedelay import Bin, TimeDelayFit, TimeDelayMrDMD
 
-__all__ = []
+__version__: str = _core.__version__
+
+__all__ = [
+    "detect", "DetectionResult", "Event", "LevelSummary", "Configuration",
+    "TimeDelayMrDMD", "TimeDelayFit", "Bin",
+    "gearsim", "sigproc", "detection", "__version__",
+]

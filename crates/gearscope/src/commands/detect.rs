@@ -651,24 +651,25 @@ pub fn builtin_calibration() -> anyhow::Result<Calibration> {
 pub fn read_calibration(path: &std::path::Path) -> anyhow::Result<Calibration> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read the calibration file {}", path.display()))?;
-    let c: Calibration = serde_json::from_str(&text).map_err(|e| {
+    parse_calibration(&text, &path.display().to_string())
+}
+
+/// Parses the JSON `text` of a calibration of the mrDMD index; `name` (a
+/// file name) is what the error sentences call it.
+pub fn parse_calibration(text: &str, name: &str) -> anyhow::Result<Calibration> {
+    let c: Calibration = serde_json::from_str(text).map_err(|e| {
         anyhow::anyhow!(
-            "{} is not a calibration file ({e}); use the calibration.json that gearscope calibrate writes",
-            path.display()
+            "{name} is not a calibration file ({e}); use the calibration.json that gearscope calibrate writes"
         )
     })?;
     if c.method != Method::Mrdmd {
         bail!(
-            "{} calibrates the {} indicator, not the mrDMD one",
-            path.display(),
+            "{name} calibrates the {} indicator, not the mrDMD one",
             c.method.name()
         );
     }
     if !c.threshold.is_finite() {
-        bail!(
-            "{} has a threshold that is not a finite number",
-            path.display()
-        );
+        bail!("{name} has a threshold that is not a finite number");
     }
     Ok(c)
 }
