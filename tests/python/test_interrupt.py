@@ -1,8 +1,10 @@
 """Ctrl-C during a long native fit: KeyboardInterrupt within about a second.
 
 A child process starts a time-delay mrDMD that fits thousands of bins
-(every bin of 12 levels of a long signal, each bin short) and SIGINT is sent
-to it while the fit runs. Without the binding's watcher the signal would
+(every bin of 12 levels, delay 60; on the project's 2-core machine level 0
+takes 0.2-0.3 s and the whole fit 60 s with the hankel engine on 20000
+samples, 11 s with the dense one on 40000) and SIGINT is sent to it 1.5 s
+into the fit. Without the binding's watcher the signal would
 wait for the whole fit; with it the engine stops at its next bin."""
 import os
 import signal
@@ -14,7 +16,7 @@ CHILD = r"""
 import sys, time
 import numpy as np
 import gearscope
-t = np.arange(400_000)
+t = np.arange({n})
 y = np.sin(0.05 * t) + 0.3 * np.sin(0.31 * t) + 0.05 * np.random.default_rng(1).standard_normal(t.size)
 model = gearscope.TimeDelayMrDMD(delay=60, max_level=12, engine="{engine}")
 print("started", flush=True)
@@ -28,8 +30,8 @@ print("finished", time.monotonic() - t0, flush=True)
 """
 
 
-def run_and_interrupt(engine, after=2.0):
-    proc = subprocess.Popen([sys.executable, "-c", CHILD.format(engine=engine)],
+def run_and_interrupt(engine, n, after=1.5):
+    proc = subprocess.Popen([sys.executable, "-c", CHILD.format(engine=engine, n=n)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert proc.stdout.readline().strip() == "started"
@@ -47,7 +49,7 @@ def run_and_interrupt(engine, after=2.0):
 
 
 def test_sigint_interrupts_a_long_hankel_fit_promptly():
-    code, out, err, latency = run_and_interrupt("hankel")
+    code, out, err, latency = run_and_interrupt("hankel", 20_000)
     assert "finished" not in out, out
     assert "interrupted" in out, (out, err)
     assert "KeyboardInterrupt" in err, err
@@ -56,7 +58,7 @@ def test_sigint_interrupts_a_long_hankel_fit_promptly():
 
 
 def test_sigint_interrupts_a_long_dense_fit_promptly():
-    code, out, err, latency = run_and_interrupt("dense")
+    code, out, err, latency = run_and_interrupt("dense", 40_000)
     assert "finished" not in out, out
     assert "KeyboardInterrupt" in err, err
     assert latency < 1.5, f"exit {latency:.2f} s after SIGINT"
