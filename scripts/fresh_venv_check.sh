@@ -14,8 +14,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 python="${1:-python3}"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
-"$python" -m venv --without-pip "$tmp/venv" 2>/dev/null || "$python" -m venv "$tmp/venv"
-[ -x "$tmp/venv/bin/pip" ] || "$tmp/venv/bin/python" -m ensurepip -q
+"$python" -m venv "$tmp/venv"
 export PIP_CONSTRAINT="$root/tests/oracle/requirements.txt" PIP_DISABLE_PIP_VERSION_CHECK=1
 "$tmp/venv/bin/python" -m pip install -q "$root/crates/gearscope-py"
 cd "$tmp"
