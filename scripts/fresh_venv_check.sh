@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The install a user does, checked in a new virtual environment:
 # `pip install ./crates/gearscope-py` (maturin builds the wheel; with
-# CARGO_TARGET_DIR set to an existing build it only relinks), then
+# CARGO_TARGET_DIR set to an existing build it reuses it), then
 # `import gearscope`, one small TimeDelayMrDMD fit and one gearscope.detect
 # call, run with that environment's own site-packages only (no PYTHONPATH,
 # no user site, from a directory outside the checkout), so a package that
