@@ -12,6 +12,7 @@
 //!   [`DenseEngine`] is the reference implementation.
 #![deny(missing_docs)]
 
+pub mod compat;
 pub mod dmd;
 pub mod engine;
 pub mod error;
