@@ -57,7 +57,7 @@ CARGO_TARGET_DIR="$target" scripts/build_py.sh "$stage" >/dev/null
 
 step "oracle tests (PyDMD, scipy, PyEMD)"
 GEARSCOPE_BIN="$target/release/gearscope" PYTHONPATH="$stage" \
-  .venv/bin/python -m pytest -q -p no:cacheprovider tests/oracle
+  .venv/bin/python -m pytest -q -p no:cacheprovider tests/oracle tests/python
 
 step "Python example (examples/python/detect.py)"
 PYTHONPATH="$stage" .venv/bin/python examples/python/detect.py

@@ -6,5 +6,6 @@ from gearscope import _core  # noqa: F401
 from gearscope import sigproc  # noqa: F401
 from gearscope import gearsim  # noqa: F401
 from gearscope import detection  # noqa: F401
+from gearscope.pydmd_compat import DMD, FbDMD, HankelDMD, MrDMD  # noqa: F401
 
-__all__ = []
+__all__ = ["DMD", "FbDMD", "HankelDMD", "MrDMD"]
