@@ -928,12 +928,13 @@ class MrDMD(DMDBase):
             node._snapshots_fn = self._bin_data_fn(fit["level"], fit["start"], fit["len"])
 
     def _bin_data_fn(self, level, start, length):
-        """The data bin ``(level, ·)`` was fitted to (the snapshots minus the
-        slow reconstructions of the levels above), computed when asked for."""
+        """A bin's ``snapshots`` as PyDMD leaves them: its bins hold views of
+        the working copy that later levels overwrite, so they read the data
+        minus the slow reconstructions of all levels. Computed when asked for."""
 
         def data():
             X = self._snapshots.copy()
-            for above in range(level):
+            for above in self.dmd_tree.levels:
                 rec = np.hstack(
                     [self.dmd_tree[above, leaf].reconstructed_data for leaf in self.dmd_tree.index_leaves(above)]
                 )
