@@ -9,12 +9,14 @@ mod gearsim_py;
 mod interrupt;
 mod mrdmd_py;
 mod pipeline_py;
+mod pydmd_py;
 mod sigproc_py;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     mrdmd_py::register(m)?;
+    pydmd_py::register(m)?;
     sigproc_py::register(m)?;
     gearsim_py::register(m)?;
     detection_py::register(m)?;

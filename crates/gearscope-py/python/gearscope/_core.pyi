@@ -15,6 +15,14 @@ Interval = Optional[Tuple[Optional[float], Optional[float]]]
 
 __version__: str
 
+# pydmd_py.rs: the PyDMD-compatible classes' core (gearscope.pydmd_compat).
+# An option tuple is (svd_rank, exact, opt snapshot or None for optimal
+# amplitudes, tlsq_rank, forward_backward, sorted_eigs: "" | "abs" | "real").
+DmdOptions = Tuple[str, bool, Optional[int], int, bool, str]
+def pydmd_fit(x: npt.NDArray[Any], options: DmdOptions) -> Dict[str, Any]: ...
+def pydmd_mrdmd(x: npt.NDArray[Any], options: Sequence[DmdOptions], max_level: int,
+                max_cycles: float) -> Dict[str, Any]: ...
+
 # mrdmd_py.rs
 def dmd(x: npt.NDArray[np.float64], svd_rank: float = 0.0, exact: bool = False) -> Dict[str, Any]: ...
 def mrdmd(x: npt.NDArray[np.float64], svd_rank: float = 0.0, max_level: int = 2,
