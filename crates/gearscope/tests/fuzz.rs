@@ -1006,6 +1006,652 @@ const JSON_TOKENS: &[&str] = &[
     "NaN",
 ];
 
+// ------------------------------------------------ seeds of the new formats
+
+/// A MAT level 5 header (116 bytes of text, subsystem offset, version, endian).
+fn mat5_header(big: bool) -> Vec<u8> {
+    let mut h = b"MATLAB 5.0 MAT-file, written by the gearscope fuzz tests".to_vec();
+    h.resize(116, b' ');
+    h.extend_from_slice(&[0u8; 8]);
+    if big {
+        h.extend_from_slice(&0x0100u16.to_be_bytes());
+        h.extend_from_slice(b"MI");
+    } else {
+        h.extend_from_slice(&0x0100u16.to_le_bytes());
+        h.extend_from_slice(b"IM");
+    }
+    h
+}
+
+/// A MAT level 5 `miMATRIX` element with arbitrary fields: class, dims, name,
+/// data element type and declared size (`None`: the consistent size).
+#[allow(clippy::too_many_arguments)]
+fn mat5_matrix(
+    big: bool,
+    class: u32,
+    dims: &[i32],
+    name: &[u8],
+    data_type: u32,
+    data: &[u8],
+    data_size: Option<u32>,
+    matrix_size: Option<u32>,
+) -> Vec<u8> {
+    let w = |b: &mut Vec<u8>, v: u32| {
+        if big {
+            b.extend_from_slice(&v.to_be_bytes())
+        } else {
+            b.extend_from_slice(&v.to_le_bytes())
+        }
+    };
+    let pad = |b: &mut Vec<u8>| {
+        while b.len() % 8 != 0 {
+            b.push(0)
+        }
+    };
+    let mut body = Vec::new();
+    w(&mut body, 6); // miUINT32 array flags
+    w(&mut body, 8);
+    w(&mut body, class);
+    w(&mut body, 0);
+    w(&mut body, 5); // miINT32 dimensions
+    w(&mut body, 4 * dims.len() as u32);
+    for &d in dims {
+        w(&mut body, d as u32);
+    }
+    pad(&mut body);
+    w(&mut body, 1); // miINT8 name
+    w(&mut body, name.len() as u32);
+    body.extend_from_slice(name);
+    pad(&mut body);
+    w(&mut body, data_type);
+    w(&mut body, data_size.unwrap_or(data.len() as u32));
+    body.extend_from_slice(data);
+    pad(&mut body);
+    let mut out = Vec::new();
+    w(&mut out, 14); // miMATRIX
+    w(&mut out, matrix_size.unwrap_or(body.len() as u32));
+    out.extend_from_slice(&body);
+    out
+}
+
+/// The values `x` as a MAT data element's bytes, in the byte order.
+fn mat5_doubles(big: bool, x: &[f64]) -> Vec<u8> {
+    x.iter()
+        .flat_map(|v| {
+            if big {
+                v.to_be_bytes()
+            } else {
+                v.to_le_bytes()
+            }
+        })
+        .collect()
+}
+
+/// An element wrapped as `miCOMPRESSED` (what `-v7` and `savemat(do_compression=True)` write).
+fn mat5_compressed(big: bool, element: &[u8]) -> Vec<u8> {
+    let mut e = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::fast());
+    e.write_all(element).unwrap();
+    let z = e.finish().unwrap();
+    let mut out = Vec::new();
+    for v in [15u32, z.len() as u32] {
+        out.extend_from_slice(&if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        });
+    }
+    out.extend_from_slice(&z);
+    out
+}
+
+/// MAT level 5 seeds: little- and big-endian, uncompressed and compressed,
+/// a column vector, a matrix, a rate scalar next to a signal, int16 data.
+fn mat_seeds() -> Vec<Vec<u8>> {
+    let (t, _, acc) = signal(24);
+    let mut seeds = Vec::new();
+    for big in [false, true] {
+        let sig = mat5_matrix(
+            big,
+            6,
+            &[24, 1],
+            b"acc",
+            9,
+            &mat5_doubles(big, &acc),
+            None,
+            None,
+        );
+        let both: Vec<f64> = t.iter().chain(&acc).copied().collect();
+        let two = mat5_matrix(
+            big,
+            6,
+            &[24, 2],
+            b"x",
+            9,
+            &mat5_doubles(big, &both),
+            None,
+            None,
+        );
+        let fs = mat5_matrix(
+            big,
+            6,
+            &[1, 1],
+            b"fs",
+            9,
+            &mat5_doubles(big, &[2.0]),
+            None,
+            None,
+        );
+        let ints: Vec<u8> = acc
+            .iter()
+            .flat_map(|v| {
+                let q = (v * 1000.0) as i16;
+                if big {
+                    q.to_be_bytes()
+                } else {
+                    q.to_le_bytes()
+                }
+            })
+            .collect();
+        let i16m = mat5_matrix(big, 10, &[1, 24], b"acc16", 3, &ints, None, None);
+        let h = mat5_header(big);
+        seeds.push([h.clone(), sig.clone()].concat());
+        seeds.push([h.clone(), two.clone(), fs.clone()].concat());
+        seeds.push([h.clone(), mat5_compressed(big, &sig)].concat());
+        seeds.push(
+            [
+                h.clone(),
+                mat5_compressed(big, &two),
+                mat5_compressed(big, &fs),
+                i16m,
+            ]
+            .concat(),
+        );
+    }
+    seeds
+}
+
+const MAT_TOKENS: &[&str] = &[
+    "MATLAB 5.0 MAT-file",
+    "IM",
+    "MI",
+    "\u{e}\u{0}\u{0}\u{0}",
+    "\u{f}\u{0}\u{0}\u{0}",
+    "\u{6}\u{0}\u{0}\u{0}\u{8}\u{0}\u{0}\u{0}",
+    "\u{5}\u{0}\u{0}\u{0}",
+    "\u{9}\u{0}\u{0}\u{0}",
+    "\u{78}\u{1}",
+    "\u{78}\u{9c}",
+    "\u{ff}\u{ff}\u{ff}\u{7f}",
+];
+
+/// A MAT level 5 file of generated matrices: any class, dimension count and
+/// sizes, name, data type and declared sizes, compressed or not.
+fn mat_structured() -> BoxedStrategy<Vec<u8>> {
+    let dim = prop_oneof![
+        4 => 0i32..30,
+        1 => Just(-1i32),
+        1 => Just(i32::MAX),
+        1 => any::<i32>(),
+    ];
+    let size = prop_oneof![
+        4 => Just(None),
+        1 => Just(Some(u32::MAX)),
+        1 => Just(Some(0u32)),
+        1 => any::<u32>().prop_map(Some),
+    ];
+    let matrix = (
+        prop_oneof![4 => Just(6u32), 1 => 0u32..20, 1 => any::<u32>()],
+        prop::collection::vec(dim, 0..5),
+        prop_oneof![
+            Just(b"acc".to_vec()),
+            Just(b"fs".to_vec()),
+            Just(Vec::new()),
+            prop::collection::vec(any::<u8>(), 0..12)
+        ],
+        prop_oneof![4 => Just(9u32), 2 => 1u32..20, 1 => any::<u32>()],
+        prop::collection::vec(any::<u8>(), 0..256),
+        size.clone(),
+        size,
+        any::<bool>(),
+    );
+    (any::<bool>(), prop::collection::vec(matrix, 1..4))
+        .prop_map(|(big, ms)| {
+            let mut out = mat5_header(big);
+            for (class, dims, name, ty, data, ds, ms, compress) in ms {
+                let m = mat5_matrix(big, class, &dims, &name, ty, &data, ds, ms);
+                if compress {
+                    out.extend(mat5_compressed(big, &m));
+                } else {
+                    out.extend(m);
+                }
+            }
+            out
+        })
+        .boxed()
+}
+
+/// A TDMS object's property (name, type code, value bytes).
+type TdmsProperty = (String, u32, Vec<u8>);
+
+/// A TDMS object: path, raw data index (`None`: no data, 0xFFFFFFFF), properties.
+type TdmsObject = (String, Option<(u32, u32, u64)>, Vec<TdmsProperty>);
+
+fn tdms_string(b: &mut Vec<u8>, s: &[u8]) {
+    b.extend_from_slice(&(s.len() as u32).to_le_bytes());
+    b.extend_from_slice(s);
+}
+
+/// A TDMS segment by hand (little-endian, version 4713): lead-in, metadata
+/// with `objects`, raw data `data`. `offsets` overrides the lead-in's next
+/// segment and raw data offsets.
+fn tdms_segment(
+    toc: u32,
+    objects: &[TdmsObject],
+    data: &[u8],
+    offsets: Option<(u64, u64)>,
+) -> Vec<u8> {
+    let mut meta = Vec::new();
+    meta.extend_from_slice(&(objects.len() as u32).to_le_bytes());
+    for (path, index, props) in objects {
+        tdms_string(&mut meta, path.as_bytes());
+        match index {
+            None => meta.extend_from_slice(&0xffff_ffffu32.to_le_bytes()),
+            Some((ty, dim, n)) => {
+                meta.extend_from_slice(&20u32.to_le_bytes());
+                meta.extend_from_slice(&ty.to_le_bytes());
+                meta.extend_from_slice(&dim.to_le_bytes());
+                meta.extend_from_slice(&n.to_le_bytes());
+            }
+        }
+        meta.extend_from_slice(&(props.len() as u32).to_le_bytes());
+        for (name, ty, value) in props {
+            tdms_string(&mut meta, name.as_bytes());
+            meta.extend_from_slice(&ty.to_le_bytes());
+            meta.extend_from_slice(value);
+        }
+    }
+    let (next, raw) = offsets.unwrap_or(((meta.len() + data.len()) as u64, meta.len() as u64));
+    let mut out = b"TDSm".to_vec();
+    out.extend_from_slice(&toc.to_le_bytes());
+    out.extend_from_slice(&4713u32.to_le_bytes());
+    out.extend_from_slice(&next.to_le_bytes());
+    out.extend_from_slice(&raw.to_le_bytes());
+    out.extend_from_slice(&meta);
+    out.extend_from_slice(data);
+    out
+}
+
+/// kTocMetaData | kTocNewObjList | kTocRawData.
+const TOC_ALL: u32 = (1 << 1) | (1 << 2) | (1 << 3);
+
+/// TDMS seeds: one double channel with `wf_increment`, two channels (double
+/// and int16) in two segments, a string property on the root.
+fn tdms_seeds() -> Vec<Vec<u8>> {
+    let (_, _, acc) = signal(24);
+    let inc = (
+        "wf_increment".to_string(),
+        10u32,
+        0.5f64.to_le_bytes().to_vec(),
+    );
+    let mut name = Vec::new();
+    tdms_string(&mut name, b"gearscope");
+    let root = (
+        "/".to_string(),
+        None,
+        vec![("name".to_string(), 0x20u32, name)],
+    );
+    let group = ("/'g'".to_string(), None, vec![]);
+    let data: Vec<u8> = acc.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let one = tdms_segment(
+        TOC_ALL,
+        &[
+            root.clone(),
+            group.clone(),
+            ("/'g'/'acc'".into(), Some((10, 1, 24)), vec![inc.clone()]),
+        ],
+        &data,
+        None,
+    );
+    let ints: Vec<u8> = acc
+        .iter()
+        .flat_map(|v| ((v * 1000.0) as i16).to_le_bytes())
+        .collect();
+    let mut both = data[..96].to_vec();
+    both.extend_from_slice(&ints[..24]);
+    let objects = [
+        root,
+        group,
+        ("/'g'/'acc'".into(), Some((10, 1, 12)), vec![inc]),
+        ("/'g'/'n'".into(), Some((2, 1, 12)), vec![]),
+    ];
+    let mut two = tdms_segment(TOC_ALL, &objects, &both, None);
+    let mut rest = data[96..].to_vec();
+    rest.extend_from_slice(&ints[24..]);
+    two.extend(tdms_segment(TOC_ALL, &objects[2..], &rest, None));
+    vec![one, two]
+}
+
+const TDMS_TOKENS: &[&str] = &[
+    "TDSm",
+    "\u{e}\u{0}\u{0}\u{0}",
+    "\u{69}\u{12}\u{0}\u{0}",
+    "\u{14}\u{0}\u{0}\u{0}",
+    "\u{ff}\u{ff}\u{ff}\u{ff}",
+    "/'g'/'acc'",
+    "wf_increment",
+    "\u{a}\u{0}\u{0}\u{0}",
+    "\u{20}\u{0}\u{0}\u{0}",
+];
+
+/// TDMS segments with arbitrary ToC flags, offsets, object counts, raw
+/// data indices (type, dimension, count) and properties.
+fn tdms_structured() -> BoxedStrategy<Vec<u8>> {
+    let count = prop_oneof![
+        4 => 0u64..64,
+        1 => Just(u64::MAX),
+        1 => Just(1u64 << 32),
+        1 => any::<u64>(),
+    ];
+    let index = prop::option::of((
+        prop_oneof![
+            prop::sample::select(
+                &[
+                    1u32,
+                    2,
+                    3,
+                    4,
+                    5,
+                    6,
+                    7,
+                    8,
+                    9,
+                    10,
+                    0x20,
+                    0x21,
+                    0x44,
+                    0xffff_ffff
+                ][..]
+            ),
+            any::<u32>()
+        ],
+        prop_oneof![4 => Just(1u32), 1 => any::<u32>()],
+        count,
+    ));
+    let prop_ = (
+        prop::sample::select(&["wf_increment", "name", "wf_start_offset", ""][..])
+            .prop_map(String::from),
+        prop::sample::select(&[10u32, 9, 3, 0x20, 0x21, 0x44, 0, 0xffff_ffff][..]),
+        prop::collection::vec(any::<u8>(), 0..16),
+    );
+    let object = (
+        prop::sample::select(
+            &[
+                "/",
+                "/'g'",
+                "/'g'/'acc'",
+                "/'g'/'b'",
+                "/'g'/'acc''",
+                "",
+                "/'x",
+            ][..],
+        )
+        .prop_map(String::from),
+        index,
+        prop::collection::vec(prop_, 0..3),
+    );
+    let segment = (
+        prop_oneof![4 => Just(TOC_ALL), 1 => any::<u32>()],
+        prop::collection::vec(object, 0..5),
+        prop::collection::vec(any::<u8>(), 0..256),
+        prop::option::of((any::<u64>(), any::<u64>())),
+    );
+    prop::collection::vec(segment, 1..3)
+        .prop_map(|segs| {
+            segs.iter()
+                .flat_map(|(toc, objs, data, offs)| tdms_segment(*toc, objs, data, *offs))
+                .collect()
+        })
+        .boxed()
+}
+
+/// A Parquet file written by the `parquet` crate: `t` and `acc` doubles
+/// (one or two row groups), an INT32 and an optional column with nulls.
+fn parquet_file(schema: &str, groups: &[Vec<ParquetColumn>]) -> Vec<u8> {
+    use parquet::data_type::{DoubleType, Int32Type};
+    use parquet::file::properties::WriterProperties;
+    use parquet::file::writer::SerializedFileWriter;
+    let schema = std::sync::Arc::new(parquet::schema::parser::parse_message_type(schema).unwrap());
+    let props = std::sync::Arc::new(WriterProperties::builder().build());
+    let mut buf = Vec::new();
+    let mut w = SerializedFileWriter::new(&mut buf, schema, props).unwrap();
+    for g in groups {
+        let mut rg = w.next_row_group().unwrap();
+        for c in g {
+            let mut col = rg.next_column().unwrap().unwrap();
+            match c {
+                ParquetColumn::F64(v, def) => {
+                    col.typed::<DoubleType>()
+                        .write_batch(v, def.as_deref(), None)
+                        .unwrap();
+                }
+                ParquetColumn::I32(v) => {
+                    col.typed::<Int32Type>().write_batch(v, None, None).unwrap();
+                }
+            }
+            col.close().unwrap();
+        }
+        rg.close().unwrap();
+    }
+    w.close().unwrap();
+    buf
+}
+
+enum ParquetColumn {
+    F64(Vec<f64>, Option<Vec<i16>>),
+    I32(Vec<i32>),
+}
+
+fn parquet_seeds() -> Vec<Vec<u8>> {
+    let (t, _, acc) = signal(24);
+    let one = parquet_file(
+        "message s { required double t; required double acc; }",
+        &[vec![
+            ParquetColumn::F64(t.clone(), None),
+            ParquetColumn::F64(acc.clone(), None),
+        ]],
+    );
+    let two = parquet_file(
+        "message s { required double acc; required int32 n; }",
+        &[
+            vec![
+                ParquetColumn::F64(acc[..12].to_vec(), None),
+                ParquetColumn::I32((0..12).collect()),
+            ],
+            vec![
+                ParquetColumn::F64(acc[12..].to_vec(), None),
+                ParquetColumn::I32((12..24).collect()),
+            ],
+        ],
+    );
+    let def: Vec<i16> = (0..24).map(|k| i16::from(k % 5 != 3)).collect();
+    let present: Vec<f64> = acc
+        .iter()
+        .zip(&def)
+        .filter(|(_, &d)| d == 1)
+        .map(|(v, _)| *v)
+        .collect();
+    let nulls = parquet_file(
+        "message s { required double t; optional double acc; }",
+        &[vec![
+            ParquetColumn::F64(t, None),
+            ParquetColumn::F64(present, Some(def)),
+        ]],
+    );
+    vec![one, two, nulls]
+}
+
+const PARQUET_TOKENS: &[&str] = &[
+    "PAR1",
+    "\u{0}\u{0}\u{0}\u{0}PAR1",
+    "\u{ff}\u{ff}\u{ff}\u{7f}PAR1",
+    "\u{15}",
+    "\u{19}\u{1c}",
+    "\u{16}\u{0}",
+    "acc",
+];
+
+/// A valid Parquet file with its footer (Thrift metadata) or a page header
+/// region overwritten with arbitrary integers, and the footer length
+/// replaced.
+fn parquet_structured() -> BoxedStrategy<Vec<u8>> {
+    (
+        prop::sample::select(parquet_seeds()),
+        prop::collection::vec(
+            (
+                any::<prop::sample::Index>(),
+                prop::sample::select(INTERESTING_INTS),
+                prop::sample::select(&[1usize, 2, 4][..]),
+            ),
+            1..4,
+        ),
+        prop::option::of(prop_oneof![Just(0u32), Just(u32::MAX), any::<u32>()]),
+        any::<bool>(),
+    )
+        .prop_map(|(mut b, edits, footer_len, in_footer)| {
+            let n = b.len();
+            let flen = u32::from_le_bytes(b[n - 8..n - 4].try_into().unwrap()) as usize;
+            let (lo, hi) = if in_footer {
+                (n - 8 - flen, n - 8)
+            } else {
+                (4, n - 8 - flen)
+            };
+            for (i, v, w) in edits {
+                if hi > lo + w {
+                    let p = lo + i.index(hi - lo - w);
+                    b[p..p + w].copy_from_slice(&v.to_le_bytes()[..w]);
+                }
+            }
+            if let Some(f) = footer_len {
+                b[n - 8..n - 4].copy_from_slice(&f.to_le_bytes());
+            }
+            b
+        })
+        .boxed()
+}
+
+/// The HDF5 signature, then a superblock (version 0 to 3) with arbitrary
+/// sizes and addresses, then arbitrary bytes; `user_block` puts it at 512
+/// as MATLAB v7.3 does.
+fn hdf5_structured() -> BoxedStrategy<Vec<u8>> {
+    let addr = prop_oneof![
+        3 => 0u64..600,
+        1 => Just(u64::MAX),
+        1 => any::<u64>(),
+    ];
+    (
+        any::<bool>(),
+        prop_oneof![3 => 0u8..4, 1 => any::<u8>()],
+        prop_oneof![3 => Just(8u8), 1 => prop::sample::select(&[0u8, 1, 2, 4, 16, 255][..])],
+        prop_oneof![3 => Just(8u8), 1 => prop::sample::select(&[0u8, 1, 2, 4, 16, 255][..])],
+        prop::collection::vec(addr, 4..6),
+        prop::collection::vec(any::<u8>(), 0..400),
+    )
+        .prop_map(|(user_block, version, so, sl, addrs, rest)| {
+            let mut b = Vec::new();
+            if user_block {
+                b.extend_from_slice(b"MATLAB 7.3 MAT-file, written by the gearscope fuzz tests");
+                b.resize(512, 0);
+            }
+            b.extend_from_slice(b"\x89HDF\r\n\x1a\n");
+            b.push(version);
+            if version < 2 {
+                // free space, root group symbol table, reserved, shared header versions
+                b.extend_from_slice(&[0, 0, 0, 0]);
+                b.extend_from_slice(&[so, sl, 0]);
+                b.extend_from_slice(&4u16.to_le_bytes()); // group leaf node K
+                b.extend_from_slice(&16u16.to_le_bytes()); // group internal node K
+                b.extend_from_slice(&0u32.to_le_bytes()); // file consistency flags
+            } else {
+                b.extend_from_slice(&[so, sl, 0]);
+            }
+            for a in addrs {
+                b.extend_from_slice(&a.to_le_bytes());
+            }
+            b.extend_from_slice(&rest);
+            b
+        })
+        .boxed()
+}
+
+const HDF5_TOKENS: &[&str] = &[
+    "\u{89}HDF\r\n\u{1a}\n",
+    "OHDR",
+    "TREE",
+    "HEAP",
+    "SNOD",
+    "FRHP",
+    "BTHD",
+    "\u{ff}\u{ff}\u{ff}\u{ff}\u{ff}\u{ff}\u{ff}\u{ff}",
+    "MATLAB_class",
+];
+
+/// PHM 2009 seeds: three whitespace columns, with and without the header,
+/// tab- and space-separated (and two wrong layouts the mutations repair).
+fn phm09_seeds() -> Vec<Vec<u8>> {
+    let (_, a, acc) = signal(24);
+    let rows = |sep: &str| -> String {
+        (0..24)
+            .map(|k| {
+                format!(
+                    "{}{sep}{}{sep}{}\n",
+                    acc[k],
+                    -acc[k] * 0.5,
+                    if k % 6 == 0 { 5.0 } else { a[k] * 0.0 }
+                )
+            })
+            .collect()
+    };
+    vec![
+        rows(" ").into_bytes(),
+        rows("\t").into_bytes(),
+        format!("acc1 acc2 tach\n{}", rows(" ")).into_bytes(),
+        rows(",").into_bytes(),
+        (0..24)
+            .map(|k| format!("{} {}\n", acc[k], acc[k]))
+            .collect::<String>()
+            .into_bytes(),
+    ]
+}
+
+fn run_mat(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+    table_target(b, "x.mat")
+}
+
+fn run_hdf5(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+    // a v7.3 `.mat` and a plain `.h5` take the same reader
+    table_target(b, "x.h5")
+}
+
+fn run_tdms(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+    table_target(b, "x.tdms")
+}
+
+fn run_parquet(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+    table_target(b, "x.parquet")
+}
+
+/// `--layout phm09`: the table, the layout's names, then `--column acc2`.
+fn run_phm09(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
+    let path = PathBuf::from("Spur 1 30hz High 1.txt");
+    let err = |e: gearscope::io::IoError| (e.to_string(), path.clone());
+    let table = gearscope::io::parse_table(&path, b.to_vec()).map_err(err)?;
+    let table = gearscope::io::apply_phm09_layout(table).map_err(err)?;
+    let sel = "acc2".parse::<gearscope::io::ColumnSel>().unwrap();
+    let sig = table.into_signal(Some(&sel)).map_err(err)?;
+    let _ = sig.info();
+    Ok(())
+}
+
 // ---------------------------------------------------------------- the tests
 
 fn text_target() -> Target {
@@ -1162,6 +1808,81 @@ fn fuzz_evaluate_checkpoint() {
             inputs(vec![two], JSON_TOKENS, json_structured(line))
         },
     });
+}
+
+#[test]
+fn fuzz_mat() {
+    assert_no_crash(&Target {
+        name: "mat",
+        run: run_mat,
+        inputs: || inputs(mat_seeds(), MAT_TOKENS, mat_structured()),
+    });
+}
+
+#[test]
+fn fuzz_hdf5() {
+    assert_no_crash(&Target {
+        name: "hdf5",
+        run: run_hdf5,
+        inputs: || {
+            // no valid HDF5 file is written in Rust yet: the seeds are
+            // generated superblocks
+            let mut runner = TestRunner::deterministic();
+            let s = hdf5_structured();
+            let seeds = (0..16)
+                .map(|_| s.new_tree(&mut runner).unwrap().current())
+                .collect();
+            inputs(seeds, HDF5_TOKENS, hdf5_structured())
+        },
+    });
+}
+
+#[test]
+fn fuzz_tdms() {
+    assert_no_crash(&Target {
+        name: "tdms",
+        run: run_tdms,
+        inputs: || inputs(tdms_seeds(), TDMS_TOKENS, tdms_structured()),
+    });
+}
+
+#[test]
+fn fuzz_parquet() {
+    assert_no_crash(&Target {
+        name: "parquet",
+        run: run_parquet,
+        inputs: || inputs(parquet_seeds(), PARQUET_TOKENS, parquet_structured()),
+    });
+}
+
+#[test]
+fn fuzz_phm09() {
+    assert_no_crash(&Target {
+        name: "phm09",
+        run: run_phm09,
+        inputs: || inputs(phm09_seeds(), TEXT_TOKENS, text_structured()),
+    });
+}
+
+/// The new formats' seeds are valid files: each reads as its format.
+#[test]
+fn the_new_formats_seeds_are_read() {
+    let scratch = tempfile::tempdir().unwrap();
+    for (run, seeds) in [
+        (run_mat as Run, mat_seeds()),
+        (run_tdms, tdms_seeds()),
+        (run_parquet, parquet_seeds()),
+        (run_phm09, phm09_seeds()[..3].to_vec()),
+    ] {
+        for (i, s) in seeds.iter().enumerate() {
+            run(s, scratch.path()).unwrap_or_else(|e| panic!("seed {i}: {}", e.0));
+        }
+    }
+    let t = gearscope::io::parse_table(Path::new("x.tdms"), tdms_seeds()[1].clone()).unwrap();
+    assert_eq!(t.len(), 24);
+    assert_eq!(t.sample_rate, Some(2.0));
+    let t = gearscope::io::parse_table(Path::new("x.mat"), mat_seeds()[3].clone()).unwrap();
+    assert_eq!(t.len(), 24);
 }
 
 /// The harness finds what it must: a target that panics on a byte the
