@@ -2088,3 +2088,71 @@ fn regression_calibration_huge_max_level() {
     let scratch = tempfile::tempdir().unwrap();
     run_calibration(&serde_json::to_vec(&v).unwrap(), scratch.path()).unwrap();
 }
+
+/// mat: a compressed matrix whose sub-element declared 4294967295 bytes made
+/// matfile reserve vectors of that size before reading (7 GiB resident, the
+/// first 50-s run of `mat`, seed 27, killed); sub-element sizes are now
+/// checked against their matrix, and a compressed matrix's size against
+/// what it inflates to.
+#[test]
+fn regression_mat_sub_element_size_beyond_the_file() {
+    let (_, _, acc) = signal(24);
+    let mut m = mat5_matrix(
+        false,
+        6,
+        &[24, 1],
+        b"acc",
+        9,
+        &mat5_doubles(false, &acc),
+        Some(u32::MAX),
+        None,
+    );
+    let msg = rejection(run_mat, &[mat5_header(false), m.clone()].concat());
+    assert!(
+        msg.contains("holds a sub-element that declares 4294967295 bytes"),
+        "{msg}"
+    );
+    let msg = rejection(
+        run_mat,
+        &[mat5_header(false), mat5_compressed(false, &m)].concat(),
+    );
+    assert!(
+        msg.contains("holds a sub-element that declares 4294967295 bytes"),
+        "{msg}"
+    );
+    // the matrix's own size larger than what the compressed element holds
+    m[4..8].copy_from_slice(&u32::MAX.to_le_bytes());
+    let msg = rejection(
+        run_mat,
+        &[mat5_header(false), mat5_compressed(false, &m)].concat(),
+    );
+    assert!(
+        msg.contains("declares a matrix of 4294967295 bytes but inflates to"),
+        "{msg}"
+    );
+    // the input the run found (753 bytes)
+    let found: String = [
+        "4d41544c414220352e30204d41542d66696c652c207772697474656e20627920746865206765617273636f7065206675",
+        "7a7a20746573747320202020202020202020202020202020202020202020202020202020202020202020202020202020",
+        "202020202020202020202020202020202020202000000000000000000001494d0f00000073000000780101680097ff0e",
+        "000000600000000600000008000000060000000000000005000000040000000b00000000000000010000000000000009",
+        "0000002e0000000917ed9444a93f0ee01cc1e791cd88b1096387a8e113454204ce3efd874c9428854fadc32ba9fb51f4",
+        "9d7f5bbad40000709c17f40f000000ab000000780101a0005fff0e000000980000000600000008000000000000000000",
+        "00000500000010000000160000000b000000ffffffff080000000100000009000000d9ab4cf58665579aef0000000000",
+        "000011000000ffffffffcf836f9b14cc1458add3212f05f11824bee00e3158252d5f976ba136373df0963882364065e7",
+        "ab9ad9a3905f3d88f622148ea6ffc94e7398cf84bba0c1d76cfae09196f307fcddf4d9bbb29600000000d75636c10f00",
+        "00003b0100007801013001cffe0e000000ffffffff060000000800000037ffd72e000000000500000000000000010000",
+        "0000000000a980576e00000000cb062743c7e457c244ec0cc19c41585a6dd9c5b7d4c38bea4b04db1af0977de3dadbb6",
+        "4c2294f0449e6e962fc728135d0aea58de3aa31aa0147b284bfdc5c00213863b115387f797bec5d9fd3078152d5f75f2",
+        "445aa9dd9fef295991b8b42adb1ba5e11aca592c3a0a0fd2e3e159e99f895404075ce8dbd87d9a7800e77ed956cd656c",
+        "620ab1864c0746fe92d02b64284457273216ea3e6298812c8338b54d1ac8e64d854de7de984abd6417ff7a1a8fa66533",
+        "0675ceb89273b83dec3b676b62976318533748ef1c1fbcc5ef082a187030f4214edc9b95bb5199aeb350aa5213bcfccd",
+        "9bfc80adbcc10bb66d1d12d39a86c14487adce7e6fe924394800000000f00f841d",
+    ]
+    .concat();
+    let found: Vec<u8> = (0..found.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&found[i..i + 2], 16).unwrap())
+        .collect();
+    rejection(run_mat, &found);
+}

@@ -110,8 +110,29 @@ fn inflate_elements(path: &Path, bytes: &[u8]) -> Result<Vec<u8>, IoError> {
                 bytes.len() - body
             )));
         };
+        // every sub-element must fit in its matrix: matfile sizes its
+        // vectors by the declared sizes before reading them
+        let check = |m: &[u8]| -> Result<(), IoError> {
+            let mut p = 0usize;
+            while p + 8 <= m.len() {
+                if word(&m[p..p + 4]) >> 16 != 0 {
+                    p += 8; // a small data element: 4 bytes of data in the tag
+                    continue;
+                }
+                let sz = word(&m[p + 4..p + 8]) as usize;
+                if sz > m.len() - p - 8 {
+                    return Err(malformed(format!(
+                        "the data element at byte {at} holds a sub-element that declares {sz} bytes, more than the {} bytes left in the element",
+                        m.len() - p - 8
+                    )));
+                }
+                p += 8 + sz.div_ceil(8) * 8;
+            }
+            Ok(())
+        };
         match ty {
             MI_MATRIX => {
+                check(data)?;
                 out.extend_from_slice(&bytes[at..body + size]);
                 // uncompressed elements are 8-byte aligned
                 let padded = (size + 7) / 8 * 8;
@@ -143,6 +164,13 @@ fn inflate_elements(path: &Path, bytes: &[u8]) -> Result<Vec<u8>, IoError> {
                     )));
                 }
                 let inner_size = word(&inner[4..8]) as usize;
+                if inner_size > inner.len() - 8 {
+                    return Err(malformed(format!(
+                        "the compressed data element at byte {at} declares a matrix of {inner_size} bytes but inflates to {}",
+                        inner.len() - 8
+                    )));
+                }
+                check(&inner[8..8 + inner_size])?;
                 let padded = (inner_size + 7) / 8 * 8;
                 inner.resize(padded + 8, 0);
                 out.extend_from_slice(&inner);
