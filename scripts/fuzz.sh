@@ -30,7 +30,7 @@ for f in "${filter[@]}"; do
     cargo test --release -q -p gearscope --test fuzz -- --test-threads 1 --nocapture "$f" \
     >"$log" 2>&1 || status=1
   # the report lines (a line may start with the test harness's "test X ... ")
-  grep -oE 'fuzz [a-z-]+: [0-9]+ executions, [0-9]+ crashes in [0-9.]+ s.*' "$log" || true
+  grep -oE 'fuzz [a-z0-9-]+: [0-9]+ executions, [0-9]+ crashes in [0-9.]+ s.*' "$log" || true
   grep -E '^  |crashed [0-9]+ times' "$log" || true
   grep -E '^test result' "$log" || { tail -20 "$log"; status=1; }
 done
