@@ -3,7 +3,7 @@
 # `pip install ./crates/gearscope-py` (maturin builds the wheel; with
 # CARGO_TARGET_DIR set to an existing build it reuses it), then
 # `import gearscope`, one small TimeDelayMrDMD fit and one gearscope.detect
-# call, run with that environment's own site-packages only (no PYTHONPATH,
+# call and one PyDMD-compatible MrDMD fit of complex snapshots, run with that environment's own site-packages only (no PYTHONPATH,
 # no user site, from a directory outside the checkout), so a package that
 # does not install, or imports only from the source tree, fails.
 #
@@ -35,6 +35,10 @@ assert np.allclose(p0.sum(axis=0) + r0, sim["acc"][:2001], atol=1e-9 * np.abs(si
 res = gearscope.detect(sim["acc"], delay=2000, max_level=4, dt=0.015, angle_deg=sim["angle_deg"])
 assert res.verdict == "uncalibrated" and res.damage_index is not None
 assert np.allclose(res.residual, r0, rtol=0, atol=1e-12 * np.abs(r0).max())
+# the PyDMD-compatible classes, complex snapshots included
+X = np.exp(1j * np.outer(np.arange(8), np.linspace(0.0, 3.0, 64)))
+mr = gearscope.MrDMD(gearscope.DMD(svd_rank=0), max_level=2, max_cycles=1).fit(X)
+assert mr.reconstructed_data.shape == X.shape
 print(f"fresh venv: gearscope {gearscope.__version__} from {where.parent}; "
       f"damage index {res.damage_index:.1f}, {len(res.events)} events")
 PY

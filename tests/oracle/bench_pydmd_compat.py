@@ -10,7 +10,7 @@ wall-clock times and the ratio. Cases:
 * medium: the Hankel matrix of test_mrdmd.py's gear-like signal
   (3000 samples, delay 1000), 1001 x 2000 real, max_level 6.
 
-Usage: PYTHONPATH=<staged package> python tests/oracle/bench_pydmd_compat.py [--runs 5]
+Usage: .venv/bin/python tests/oracle/bench_pydmd_compat.py [--runs 5]   (gearscope installed in .venv, as scripts/test.sh does)
 Tested with numpy 2.3.5, pydmd 2025.8.1.
 """
 import argparse
