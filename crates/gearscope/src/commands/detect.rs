@@ -760,8 +760,18 @@ pub fn read_calibration(path: &std::path::Path) -> anyhow::Result<Calibration> {
 /// file name) is what the error sentences call it.
 pub fn parse_calibration(text: &str, name: &str) -> anyhow::Result<Calibration> {
     let c: Calibration = serde_json::from_str(text).map_err(|e| {
+        // serde quotes an unexpected value whole: keep the start of the
+        // reason and its position ("at line L column C")
+        let why = e.to_string();
+        let n = why.chars().count();
+        let why = if n > 240 {
+            let tail: String = why.chars().skip(n - 60).collect();
+            format!("{}{}", io::shown_max(&why, 160), io::shown_max(&tail, 60))
+        } else {
+            io::shown_max(&why, 240)
+        };
         anyhow::anyhow!(
-            "{name} is not a calibration file ({e}); use the calibration.json that gearscope calibrate writes"
+            "{name} is not a calibration file ({why}); use the calibration.json that gearscope calibrate writes"
         )
     })?;
     if c.method != Method::Mrdmd {

@@ -111,6 +111,35 @@ pub use write::{
     write_npy_columns,
 };
 
+/// Runs `f`, turning a panic inside it into `Err` with the panic's message,
+/// without the default hook's report on stderr: for third-party parsers
+/// that assert on damaged input (see `parquet.rs`). The hook is installed
+/// once and hands every panic outside `quietly` to the hook it replaced.
+pub(crate) fn quietly<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    use std::cell::Cell;
+    thread_local! {
+        static QUIET: Cell<bool> = const { Cell::new(false) };
+    }
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+    let was = QUIET.with(|q| q.replace(true));
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(was));
+    outcome.map_err(|p| {
+        p.downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| p.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic without a message".to_string())
+    })
+}
+
 /// The error of every fallible function of this crate's I/O and figure code.
 ///
 /// Each variant displays as one sentence that names the file.

@@ -25,7 +25,29 @@ use super::{shown, shown_max, Format, IoError, Table};
 const BATCH: usize = 1 << 16;
 
 /// Reads a Parquet file (see the module docs).
+///
+/// The `parquet` crate asserts on some damaged files instead of returning
+/// an error (a column chunk with a negative offset, a dictionary-encoded
+/// page without its dictionary: found by `tests/fuzz.rs`). Column chunks
+/// are checked against the file's size before they are read, and a panic
+/// left inside the crate is caught ([`super::quietly`]) and reported as
+/// a damaged file, so a damaged file is one sentence, never a crash.
 pub(super) fn read_parquet(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
+    match super::quietly(|| read_checked(path, bytes)) {
+        Ok(result) => result,
+        Err(why) => Err(IoError::Malformed {
+            path: path.to_path_buf(),
+            format: Format::Parquet,
+            reason: format!(
+                "the parquet reader stopped on damaged data ({})",
+                shown_max(&why, 160)
+            ),
+        }),
+    }
+}
+
+fn read_checked(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
+    let size = bytes.len() as i64;
     let malformed = |reason: String| IoError::Malformed {
         path: path.to_path_buf(),
         format: Format::Parquet,
@@ -74,6 +96,18 @@ pub(super) fn read_parquet(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError
                     lib(e)
                 ))
             };
+            let chunk = rg.metadata().column(*i);
+            let start = chunk
+                .dictionary_page_offset()
+                .unwrap_or_else(|| chunk.data_page_offset());
+            let len = chunk.compressed_size();
+            if start < 0 || len < 0 || start.checked_add(len).is_none_or(|end| end > size) {
+                return Err(malformed(format!(
+                    "column \"{}\" of row group {g} claims bytes {start} to {} of a {size}-byte file",
+                    shown(name),
+                    start.saturating_add(len)
+                )));
+            }
             let col = rg.get_column_reader(*i).map_err(read_err)?;
             let out = &mut columns[k];
             let max_def = schema.column(*i).max_def_level();
