@@ -2098,7 +2098,10 @@ fn regression_calibration_long_string_value() {
     let long: Vec<String> = (0..200).map(|i| format!("{}.123456789", 80 + i)).collect();
     v["healthy_indices"] = serde_json::json!(long.join(","));
     let msg = rejection(run_calibration, &serde_json::to_vec(&v).unwrap());
-    assert!(msg.contains("is not a calibration file (invalid type"), "{msg}");
+    assert!(
+        msg.contains("is not a calibration file (invalid type"),
+        "{msg}"
+    );
     assert!(msg.contains("at line 1 column"), "{msg}");
 }
 
