@@ -32,7 +32,6 @@
 //!   the end, the directory is locked for the run ([`crate::out_lock`]).
 
 use std::collections::{HashMap, HashSet};
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -558,21 +557,7 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
                         key: key_of(unit),
                         row: row.clone(),
                     };
-                    if let (Ok(mut text), Ok(mut f)) =
-                        (serde_json::to_string(&line), checkpoint.lock())
-                    {
-                        text.push('\n');
-                        // one write per line: a killed run leaves at most one torn last line
-                        if f.write_all(text.as_bytes())
-                            .and_then(|_| f.flush())
-                            .is_err()
-                        {
-                            eprintln!(
-                                "warning: cannot append to the checkpoint {}",
-                                checkpoint_path.display()
-                            );
-                        }
-                    }
+                    io::append_json_line(&checkpoint, &line, &checkpoint_path);
                 }
                 let nd = done.fetch_add(1, Ordering::SeqCst) + 1;
                 let nf = if row.is_ok() {

@@ -231,19 +231,7 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
             fingerprint: fingerprint.clone(),
             outcome: o.clone(),
         };
-        if let (Ok(mut text), Ok(mut f)) = (serde_json::to_string(&line), checkpoint.lock()) {
-            text.push('\n');
-            // one write per line: a killed run leaves at most one torn last line
-            if f.write_all(text.as_bytes())
-                .and_then(|_| f.flush())
-                .is_err()
-            {
-                eprintln!(
-                    "warning: cannot append to the checkpoint {}",
-                    checkpoint_path.display()
-                );
-            }
-        }
+        io::append_json_line(&checkpoint, &line, &checkpoint_path);
     };
 
     let total = evaluate::recordings(&cfg).len();

@@ -107,8 +107,8 @@ pub use columns::ColumnSel;
 pub use gzip::MAX_DECOMPRESSED_BYTES;
 pub use phm09::{apply_phm09_layout, PHM09_COLUMNS, PHM09_SAMPLE_RATE};
 pub use write::{
-    ensure_out_dir, remove_previous, write_csv, write_json, write_npy_1d, write_npy_2d,
-    write_npy_columns,
+    append_json_line, ensure_out_dir, remove_previous, write_csv, write_json, write_npy_1d,
+    write_npy_2d, write_npy_columns,
 };
 
 /// Runs `f`, turning a panic inside it into `Err` with the panic's message,

@@ -201,3 +201,27 @@ pub fn remove_previous(path: &Path) -> Result<(), IoError> {
         }),
     }
 }
+
+/// Appends `value` as one JSON line to a checkpoint file (`evaluate`'s
+/// `outcomes.partial.jsonl`, `batch`'s `.batch.partial.jsonl`) in a single
+/// write, so a killed run leaves at most one torn last line; a failure is
+/// a warning on stderr naming `path` (the run goes on without that line).
+pub fn append_json_line<T: serde::Serialize>(
+    file: &std::sync::Mutex<std::fs::File>,
+    value: &T,
+    path: &Path,
+) {
+    use std::io::Write as _;
+    if let (Ok(mut text), Ok(mut f)) = (serde_json::to_string(value), file.lock()) {
+        text.push('\n');
+        if f.write_all(text.as_bytes())
+            .and_then(|_| f.flush())
+            .is_err()
+        {
+            eprintln!(
+                "warning: cannot append to the checkpoint {}",
+                path.display()
+            );
+        }
+    }
+}
