@@ -195,9 +195,31 @@ pub(super) fn gram_slow_error(
         }
     };
     let edge = 2.0 * std::f64::consts::PI * options.max_cycles / data.len as f64;
-    if (0..solved.eigenvalues.len()).any(|k| {
-        (eig_ln(solved.eigenvalues[k]).norm() - edge).abs() <= SLOW_EDGE_FACTOR * weight(k)
-    }) {
+    let near: Vec<usize> = (0..solved.eigenvalues.len())
+        .filter(|&k| {
+            (eig_ln(solved.eigenvalues[k]).norm() - edge).abs() <= SLOW_EDGE_FACTOR * weight(k)
+        })
+        .collect();
+    if !near.is_empty() {
+        if trace_on() {
+            // what `MRDMD_TRACE=1` shows of a bin that leaves this path here
+            // (docs/engine.md, "Why a recording is slow")
+            for &k in near.iter().take(4) {
+                eprintln!(
+                    "mrdmd trace: eigenvalue {k} of {r} at the slow-mode boundary: |ln λ| {:.6e} against the boundary {edge:.6e}, first-order error {:.2e} (x{SLOW_EDGE_FACTOR} kept), |λ| {:.9}, |b| {:.2e}",
+                    eig_ln(solved.eigenvalues[k]).norm(),
+                    weight(k),
+                    solved.eigenvalues[k].norm(),
+                    solved.amps[k].norm(),
+                );
+            }
+            if near.len() > 4 {
+                eprintln!(
+                    "mrdmd trace: {} more eigenvalues at the slow-mode boundary",
+                    near.len() - 4
+                );
+            }
+        }
         return SlowCheck::Boundary;
     }
     let slow = slow_indices(&solved.eigenvalues, options.max_cycles, data.len);
