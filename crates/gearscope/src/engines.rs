@@ -20,10 +20,23 @@ pub const DEFAULT: &str = "hankel";
 
 /// The engine called `name`.
 pub fn by_name(name: &str) -> Option<Box<dyn TimeDelayMrdmd>> {
+    by_name_within(name, None)
+}
+
+/// The engine called `name` whose accuracy fallbacks may allocate at most
+/// `fallback_bytes` beyond the estimate checked before the run (`hankel`
+/// engines: [`HankelOptions::fallback_memory`](mrdmd::HankelOptions); a
+/// larger explicit refit fails with one sentence instead of being killed
+/// for memory). `None`: no limit.
+pub fn by_name_within(name: &str, fallback_bytes: Option<u64>) -> Option<Box<dyn TimeDelayMrdmd>> {
     match name {
         "dense" => Some(Box::new(DenseEngine)),
-        "hankel" => Some(Box::new(HankelEngine::new(HankelMode::Exact))),
-        "hankel-fast" => Some(Box::new(HankelEngine::new(HankelMode::Fast))),
+        "hankel" => Some(Box::new(
+            HankelEngine::new(HankelMode::Exact).with_fallback_memory(fallback_bytes),
+        )),
+        "hankel-fast" => Some(Box::new(
+            HankelEngine::new(HankelMode::Fast).with_fallback_memory(fallback_bytes),
+        )),
         _ => None,
     }
 }

@@ -265,6 +265,22 @@ pub fn check_detect(
     }
 }
 
+/// What the memory budget leaves, beyond `gearscope detect`'s estimate, for
+/// the engine's accuracy fallbacks ([`crate::engines::by_name_within`]):
+/// the budget minus the estimate, at least zero; `None` without a budget or
+/// for an unknown engine name.
+pub fn fallback_allowance(
+    n: usize,
+    options: &crate::pipeline::DetectOptions,
+    engine: &str,
+    flag: Option<&str>,
+) -> Result<Option<u64>> {
+    let Some(limit) = budget(flag)? else {
+        return Ok(None);
+    };
+    Ok(estimate_detect(n, options, engine)?.map(|est| (limit - est).max(0.0) as u64))
+}
+
 /// The peak resident set size of this process so far (`VmHWM` of
 /// `/proc/self/status`) in bytes, if readable.
 pub fn process_peak_rss() -> Option<u64> {

@@ -48,6 +48,33 @@ pub enum Error {
     /// ([`crate::TimeDelayMrdmd::decompose_cancellable`]); checked between bins.
     #[error("the mrDMD was cancelled")]
     Cancelled,
+    /// A fallback would allocate more than the engine's fallback allowance
+    /// ([`crate::HankelOptions::fallback_memory`]); nothing is allocated.
+    #[error("{what} needs its explicit data (a {rows} × {cols} matrix, about {} more) because the Gram does not resolve it, more than the {} the memory budget leaves for it", bytes(*need), bytes(*allowed))]
+    MemoryBudget {
+        /// Which bin (e.g. "level 0, bin 0").
+        what: String,
+        /// Its rows `d + 1`.
+        rows: usize,
+        /// Its columns.
+        cols: usize,
+        /// The bytes it needs.
+        need: u64,
+        /// The allowance in bytes.
+        allowed: u64,
+    },
+}
+
+/// `bytes` in decimal units for messages (`12 kB`, `3.4 MB`, `6.35 GB`).
+pub fn bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b >= 1e9 {
+        format!("{:.2} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.0} kB", b / 1e3)
+    }
 }
 
 /// Result alias of the crate.

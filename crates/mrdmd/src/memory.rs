@@ -185,11 +185,7 @@ pub fn estimate_peak_memory_at_ranks(
                     // the SVD of R_x
                     let k = (r + 64).min(nx) as f64;
                     let refine = 16.0 * m * (2.0 * k + 1.0) + 8.0 * l * k;
-                    let explicit = if rows > nx {
-                        8.0 * (2.0 * m * l + 4.0 * l * l)
-                    } else {
-                        8.0 * (2.0 * m * l + lx * pf + m * pf)
-                    };
+                    let explicit = explicit_refit_bytes(rows, len);
                     // the refit the engine takes first
                     let refit = if subspace_refit_pays(len, r) {
                         refine
@@ -215,6 +211,20 @@ pub fn estimate_peak_memory_at_ranks(
     best.with_refits = best.bytes.max(worst) + base;
     best.bytes += base;
     Ok(best)
+}
+
+/// Bytes the `hankel` engine's explicit refit of a bin allocates (`rows =
+/// d + 1`, `len` columns `L`): the data, its reflectors, `R` and the SVD of
+/// `R_x` on the snapshot side, `8 (2 m L + 4 L²)`; the data and the SVD of
+/// the `m × (L−1)` matrix on the row side, `8 (2 m L + (L−1) p + m p)`,
+/// `p = min(m, L−1)`.
+pub fn explicit_refit_bytes(rows: usize, len: usize) -> f64 {
+    let (m, l, lx) = (rows as f64, len as f64, (len - 1) as f64);
+    if rows > len - 1 {
+        8.0 * (2.0 * m * l + 4.0 * l * l)
+    } else {
+        8.0 * (2.0 * m * l + lx * m.min(lx) + m * m.min(lx))
+    }
 }
 
 #[cfg(test)]

@@ -825,3 +825,75 @@ fn cancellable_runs_are_bit_identical_and_a_set_flag_cancels() {
         }
     }
 }
+
+/// The fallback allowance (`HankelEngine::with_fallback_memory`): on random
+/// tones over a range of noise floors (some bins of which need their
+/// explicit data), an allowance of zero fails exactly the runs with an
+/// explicit refit, with the bin and the sizes in one sentence and before
+/// anything is allocated for it, and changes nothing in the others; an
+/// allowance above every refit's size changes nothing anywhere.
+#[test]
+fn explicit_refits_beyond_the_fallback_allowance_fail_with_one_sentence() {
+    let request = Request::default();
+    let (n, d) = (1200, 700);
+    let (mut failed, mut passed) = (0, 0);
+    for seed in 0..24u64 {
+        let y = random_tones(n, 9100 + seed);
+        let opts = options(Rank::OptimalHardThreshold, ModeKind::Projected, 4);
+        let free = HankelEngine::default()
+            .decompose(&y, d, &opts, &request)
+            .unwrap();
+        let explicit = free
+            .levels
+            .iter()
+            .flatten()
+            .find(|b| b.fit == Fit::ExplicitData);
+        let roomy = HankelEngine::default()
+            .with_fallback_memory(Some(u64::MAX))
+            .decompose(&y, d, &opts, &request)
+            .unwrap();
+        assert_eq!(free.residuals, roomy.residuals, "seed {seed}");
+        let tight = HankelEngine::default()
+            .with_fallback_memory(Some(0))
+            .decompose(&y, d, &opts, &request);
+        match (explicit, tight) {
+            (None, Ok(t)) => {
+                assert_eq!(free.residuals, t.residuals, "seed {seed}");
+                passed += 1;
+            }
+            (Some(_), Err(e)) => {
+                // the first explicit refit of the run (in pass order) fails
+                let text = e.to_string();
+                let named = free
+                    .levels
+                    .iter()
+                    .flatten()
+                    .filter(|b| b.fit == Fit::ExplicitData)
+                    .any(|b| {
+                        let need = mrdmd::memory::explicit_refit_bytes(d + 1, b.len) as u64;
+                        text == format!(
+                            "level {}, bin {} needs its explicit data (a {} × {} matrix, about {} more) because the Gram does not resolve it, more than the 0 kB the memory budget leaves for it",
+                            b.level,
+                            b.index,
+                            d + 1,
+                            b.len,
+                            mrdmd::error::bytes(need)
+                        )
+                    });
+                assert!(
+                    matches!(e, mrdmd::Error::MemoryBudget { .. }) && named,
+                    "seed {seed}: {text}"
+                );
+                assert!(!text.contains('\n'), "seed {seed}: {text}");
+                failed += 1;
+            }
+            (b, t) => panic!(
+                "seed {seed}: explicit bin {:?} but the zero allowance gave {:?}",
+                b.map(|b| (b.level, b.index)),
+                t.map(|_| ())
+            ),
+        }
+    }
+    // both outcomes must occur, or the test checks nothing
+    assert!(failed > 0 && passed > 0, "failed {failed}, passed {passed}");
+}

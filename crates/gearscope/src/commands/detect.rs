@@ -200,7 +200,14 @@ pub fn run_prepared(
         specs,
         unanalysed,
     } = prepared;
-    let engine = engines::by_name(&protocol.engine)
+    // the fallbacks may take what the budget leaves beyond the estimate
+    let allowance = crate::memory::fallback_allowance(
+        protocol.window,
+        &protocol.options,
+        &protocol.engine,
+        opts.protocol.memory_budget.as_deref(),
+    )?;
+    let engine = engines::by_name_within(&protocol.engine, allowance)
         .with_context(|| format!("unknown engine {:?}", protocol.engine))?;
     io::ensure_out_dir(out)?;
     let builtins = builtin_calibrations()?;

@@ -148,6 +148,18 @@ pub(super) fn fit_bin(
         if trace_on() {
             eprintln!("mrdmd trace: level {level} bin {index}: {why}; explicit data, QR and SVD");
         }
+        let need = crate::memory::explicit_refit_bytes(rows, len);
+        if let Some(allowed) = ops.fallback_memory {
+            if need > allowed as f64 {
+                return Err(crate::Error::MemoryBudget {
+                    what: format!("level {level}, bin {index}"),
+                    rows,
+                    cols: len,
+                    need: need as u64,
+                    allowed,
+                });
+            }
+        }
         solve_explicit(ops, corr, &data, options, &trace)
     };
     let mut slow_error = 0.0;

@@ -182,6 +182,11 @@ pub const FAST_MAX_RANK: usize = 32;
 pub struct HankelOptions {
     /// Exact or approximate rank rule.
     pub mode: HankelMode,
+    /// Bytes an explicit refit (a bin whose Gram does not resolve it) may
+    /// allocate ([`crate::memory::explicit_refit_bytes`]); a larger one
+    /// fails with [`crate::Error::MemoryBudget`] before it allocates.
+    /// `None`: no limit.
+    pub fallback_memory: Option<u64>,
 }
 
 /// The structure-exploiting time-delay mrDMD engine (see the module docs).
@@ -195,8 +200,17 @@ impl HankelEngine {
     /// An engine with the given mode.
     pub fn new(mode: HankelMode) -> HankelEngine {
         HankelEngine {
-            options: HankelOptions { mode },
+            options: HankelOptions {
+                mode,
+                fallback_memory: None,
+            },
         }
+    }
+
+    /// The engine with [`HankelOptions::fallback_memory`] set.
+    pub fn with_fallback_memory(mut self, bytes: Option<u64>) -> HankelEngine {
+        self.options.fallback_memory = bytes;
+        self
     }
 }
 

@@ -33,6 +33,8 @@ pub(crate) struct HankelOps {
     r2c: Arc<dyn RealToComplex<f64>>,
     c2r: Arc<dyn ComplexToReal<f64>>,
     y_hat: Vec<Complex<f64>>,
+    /// The engine's [`HankelOptions::fallback_memory`](super::HankelOptions).
+    pub fallback_memory: Option<u64>,
 }
 
 /// Smallest `2^a 3^b 5^c ≥ n`.
@@ -75,6 +77,7 @@ impl HankelOps {
             r2c,
             c2r,
             y_hat,
+            fallback_memory: None,
         }
     }
 

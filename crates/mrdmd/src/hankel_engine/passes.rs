@@ -184,7 +184,8 @@ impl HankelEngine {
             &all,
             (!request.all_bins).then_some(request.snapshots.as_slice()),
         );
-        let ops = HankelOps::new(signal, delay);
+        let mut ops = HankelOps::new(signal, delay);
+        ops.fallback_memory = self.options.fallback_memory;
         // One pass fits every needed bin (the Gram where it resolves the
         // bin, `forced` bins from their explicit data). When the Gram fits'
         // estimated slow-reconstruction errors are too large against a final
