@@ -6,6 +6,7 @@
 //! pipeline, file I/O, figures and the command-line tool.
 
 pub mod batch;
+pub mod channels;
 pub mod commands;
 pub mod detection;
 pub mod engines;
@@ -14,6 +15,7 @@ pub mod io;
 pub mod memory;
 pub mod out_lock;
 pub mod pipeline;
+pub mod plan;
 pub mod plot;
 pub mod progress;
 pub mod protocol;

@@ -13,6 +13,9 @@
 //! An input that is a `summary.json` of an earlier `detect` run contributes
 //! its windows' indices without recomputing them (so a long calibration can
 //! be run recording by recording, each result kept, and assembled at the end).
+//!
+//! `--channels` calibrates several channels of every recording, each at
+//! `α/k`, for `detect --channels` ([`crate::channels`]).
 
 use std::path::{Path, PathBuf};
 
@@ -50,6 +53,11 @@ pub struct CalibrateArgs {
     /// The calibration file to write (JSON).
     #[arg(long)]
     pub out: PathBuf,
+    /// Calibrate several channels of every recording for `detect
+    /// --channels`: comma-separated column names or 0-based indices, or
+    /// `all`; each channel gets its own threshold at α/k (k channels).
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["column", "variable"])]
+    pub channels: Vec<String>,
 }
 
 /// File extensions a directory input is searched for.
@@ -133,16 +141,16 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     // run is writing the same file
     let _lock = crate::out_lock::OutLock::acquire_file(&args.out)?;
     let paths = expand_inputs(&args.inputs)?;
+    if !args.channels.is_empty() {
+        return crate::channels::run_calibrate(&args, &paths);
+    }
     let preset = args.protocol.preset()?;
 
     // read everything and plan the windows before any mrDMD
     let mut progress = Progress::new();
     progress.stage(format!("reading {} recordings", paths.len()));
     let mut reused: Vec<Healthy> = Vec::new();
-    // each recording is read once; the plan refers to it by position
     let mut recordings: Vec<(io::Signal, Protocol)> = Vec::new();
-    let mut planned: Vec<(usize, WindowSpec)> = Vec::new();
-    let mut unanalysed_total = 0;
     for path in &paths {
         if path.extension().and_then(|e| e.to_str()) == Some("json") {
             reused.extend(read_detect_summary(path)?);
@@ -150,12 +158,10 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         }
         let signal = args.protocol.read_signal(path, preset.as_ref())?;
         let protocol = args.protocol.resolve(&signal, None)?;
-        let (specs, rest) = recording::windows(signal.len(), protocol.window, protocol.hop);
-        unanalysed_total += rest;
-        planned.extend(specs.into_iter().map(|spec| (recordings.len(), spec)));
         recordings.push((signal, protocol));
     }
-    let total = planned.len() + reused.len();
+    let (windows, unanalysed_total) = plan_windows(&recordings);
+    let total = windows + reused.len();
     let needed = minimum_healthy(args.far);
     if total < needed {
         bail!(
@@ -163,6 +169,53 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
             args.far,
             paths.len()
         );
+    }
+    let (cal, recordings) =
+        healthy_calibration(&args, recordings, reused, args.far, &mut progress, "")?;
+    let timings = progress.finish();
+    io::write_json(&args.out, &cal)?;
+    if unanalysed_total > 0 {
+        eprintln!("note: {unanalysed_total} samples at the ends of recordings do not fill a window and are not analysed");
+    }
+    eprintln!(
+        "wrote {}: threshold {:.2} at a false-alarm rate of {} (order statistic {} of {} healthy windows from {recordings} recordings; bound {:.4}), {:.1} s",
+        args.out.display(),
+        cal.threshold,
+        cal.false_alarm_rate,
+        cal.order_statistic,
+        cal.n_healthy,
+        cal.false_alarm_bound,
+        timings.total_seconds
+    );
+    Ok(())
+}
+
+/// The number of windows the recordings give and the samples left over.
+pub fn plan_windows(recordings: &[(io::Signal, Protocol)]) -> (usize, usize) {
+    recordings.iter().fold((0, 0), |(n, rest), (signal, p)| {
+        let (specs, r) = recording::windows(signal.len(), p.window, p.hop);
+        (n + specs.len(), rest + r)
+    })
+}
+
+/// The calibration at rate `far` of the healthy `recordings` (every window
+/// analysed, `--jobs` at once) and of the `reused` windows of earlier
+/// `detect` summaries: one configuration for all, checked before and after
+/// the mrDMD; the memory estimate of one window checked before any work.
+/// `what` names the channel in the messages (empty for one channel).
+/// Returns the calibration and the number of recordings it drew on.
+pub fn healthy_calibration(
+    args: &CalibrateArgs,
+    recordings: Vec<(io::Signal, Protocol)>,
+    reused: Vec<Healthy>,
+    far: f64,
+    progress: &mut Progress,
+    what: &str,
+) -> anyhow::Result<(Calibration, usize)> {
+    let mut planned: Vec<(usize, WindowSpec)> = Vec::new();
+    for (i, (signal, protocol)) in recordings.iter().enumerate() {
+        let (specs, _) = recording::windows(signal.len(), protocol.window, protocol.hop);
+        planned.extend(specs.into_iter().map(|spec| (i, spec)));
     }
     // one configuration for all (checked before the mrDMD where it can be)
     if let Some((first_signal, first)) = recordings.first() {
@@ -202,9 +255,10 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         )?;
     }
     progress.stage_with_len(
-        format!("mrDMD of {} healthy windows", planned.len()),
+        format!("mrDMD of {} healthy windows{what}", planned.len()),
         planned.len() as u64,
     );
+    let progress = &*progress;
     let analyse = |&(rec, spec): &(usize, WindowSpec)| -> anyhow::Result<Healthy> {
         let (signal, protocol) = &recordings[rec];
         let engine = engines::by_name(&protocol.engine)
@@ -232,6 +286,9 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     let mut all = reused;
     for r in computed {
         all.push(r?);
+    }
+    if all.is_empty() {
+        bail!("no healthy windows to calibrate{what}");
     }
 
     let reference = all[0].configuration.clone();
@@ -264,7 +321,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
         }
     }
     for e in &excluded {
-        eprintln!("warning: excluded {e}");
+        eprintln!("warning: excluded {e}{what}");
     }
     let recordings = all
         .iter()
@@ -274,16 +331,16 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     let mut cal = Calibration::from_healthy(
         Method::Mrdmd,
         &indices,
-        args.far,
+        far,
         format!(
-            "gearscope calibrate: {} healthy windows of {recordings} recordings ({})",
+            "gearscope calibrate: {} healthy windows of {recordings} recordings{what} ({})",
             indices.len(),
             reference.describe()
         ),
     )
     .map_err(|e| {
         anyhow::anyhow!(
-            "{e} with a damage index ({} of {} windows excluded); add healthy recordings",
+            "{e} with a damage index{what} ({} of {} windows excluded); add healthy recordings",
             excluded.len(),
             all.len()
         )
@@ -291,22 +348,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<()> {
     .for_configuration(reference);
     cal.healthy_windows = windows;
     cal.excluded_windows = excluded;
-    let timings = progress.finish();
-    io::write_json(&args.out, &cal)?;
-    if unanalysed_total > 0 {
-        eprintln!("note: {unanalysed_total} samples at the ends of recordings do not fill a window and are not analysed");
-    }
-    eprintln!(
-        "wrote {}: threshold {:.2} at a false-alarm rate of {} (order statistic {} of {} healthy windows from {recordings} recordings; bound {:.4}), {:.1} s",
-        args.out.display(),
-        cal.threshold,
-        cal.false_alarm_rate,
-        cal.order_statistic,
-        cal.n_healthy,
-        cal.false_alarm_bound,
-        timings.total_seconds
-    );
-    Ok(())
+    Ok((cal, recordings))
 }
 
 /// The windows of a `detect` summary.json (an input of `calibrate`).
@@ -318,6 +360,18 @@ pub fn read_detect_summary(path: &Path) -> anyhow::Result<Vec<Healthy>> {
     if v["command"] != "detect" {
         bail!(
             "{} is not the summary.json of a gearscope detect run",
+            path.display()
+        );
+    }
+    if v["dry_run"] == true {
+        bail!(
+            "{} is the summary of a detect --dry-run, which computes no damage index",
+            path.display()
+        );
+    }
+    if v["channels"].is_array() {
+        bail!(
+            "{} is the summary of a detect --channels run; calibrate it with the same --channels (or give one channel's summary.json from its directory)",
             path.display()
         );
     }

@@ -21,6 +21,10 @@
 //! sentence naming the field that differs; the index and events are still
 //! written. When the index cannot be computed the verdict is `unavailable`
 //! and the residual, envelope and figures are still written.
+//!
+//! `--channels` runs this per channel with a combined verdict
+//! ([`crate::channels`]); `--dry-run` stops after the protocol and the
+//! window plan ([`crate::plan`]).
 
 use std::path::{Path, PathBuf};
 
@@ -52,6 +56,18 @@ pub struct DetectArgs {
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
+    /// Analyse several channels, each into `OUT/<channel>/`, with a combined
+    /// verdict (any channel damaged under its own threshold at α/k; a
+    /// calibration of `calibrate --channels` with the same channels):
+    /// comma-separated column names or 0-based indices, or `all` (every
+    /// column but t, time and angle_deg).
+    #[arg(long, value_delimiter = ',', conflicts_with_all = ["column", "variable"])]
+    pub channels: Vec<String>,
+    /// Check only: read the input, resolve the protocol, plan the windows
+    /// and check the memory estimate, then write `OUT/summary.json` with the
+    /// resolved parameters and the plan; no mrDMD, no verdict.
+    #[arg(long, conflicts_with = "channels")]
+    pub dry_run: bool,
 }
 
 /// The options of one detect run besides its input and output directory:
@@ -86,6 +102,10 @@ pub struct Prepared {
     pub specs: Vec<recording::WindowSpec>,
     /// Samples at the end that fill no window.
     pub unanalysed: usize,
+    /// When set, every window is `uncalibrated` for this reason and the
+    /// calibration is not looked for (`detect --channels` binds each channel
+    /// to its own calibration, [`crate::channels`]).
+    pub refused: Option<(String, Vec<crate::detection::configuration::Mismatch>)>,
 }
 
 impl Prepared {
@@ -157,11 +177,15 @@ pub fn prepare(
         explicit,
         specs,
         unanalysed,
+        refused: None,
     })
 }
 
 /// Runs `gearscope detect`.
 pub fn run(args: DetectArgs) -> anyhow::Result<()> {
+    if !args.channels.is_empty() {
+        return crate::channels::run_detect(&args);
+    }
     let mut progress = Progress::new();
     progress.stage("reading input");
     args.run.protocol.validate()?;
@@ -176,6 +200,9 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
     prepared.check_memory(args.run.protocol.memory_budget.as_deref())?;
     io::ensure_out_dir(&args.out)?;
     let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
+    if args.dry_run {
+        return crate::plan::write_plan(&prepared, &args.run, &args.out);
+    }
     let report = run_prepared(prepared, &args.run, &args.out, progress)?;
     for line in &report.messages {
         eprintln!("{line}");
@@ -199,6 +226,7 @@ pub fn run_prepared(
         explicit,
         specs,
         unanalysed,
+        refused,
     } = prepared;
     let engine = engines::by_name(&protocol.engine)
         .with_context(|| format!("unknown engine {:?}", protocol.engine))?;
@@ -236,12 +264,16 @@ pub fn run_prepared(
     // column gives: each is checked on its own
     let choices: Vec<CalibrationChoice> = results
         .iter()
-        .map(|w| {
-            recording::choose_calibration(
+        .map(|w| match &refused {
+            Some((reason, mismatches)) => CalibrationChoice::Uncalibrated {
+                reason: reason.clone(),
+                mismatches: mismatches.clone(),
+            },
+            None => recording::choose_calibration(
                 explicit.as_ref().map(|c| (c, cal_name.as_str())),
                 &builtins,
                 &w.configuration,
-            )
+            ),
         })
         .collect();
     let assessments: Vec<Assessment> = results
@@ -759,6 +791,12 @@ pub fn read_calibration(path: &std::path::Path) -> anyhow::Result<Calibration> {
 /// Parses the JSON `text` of a calibration of the mrDMD index; `name` (a
 /// file name) is what the error sentences call it.
 pub fn parse_calibration(text: &str, name: &str) -> anyhow::Result<Calibration> {
+    if let Some(names) = crate::channels::calibration_channel_names(text) {
+        bail!(
+            "{name} is a calibration of the channels {} (gearscope calibrate --channels); give detect the same --channels",
+            names.join(", ")
+        );
+    }
     let c: Calibration = serde_json::from_str(text).map_err(|e| {
         // serde quotes an unexpected value whole: keep the start of the
         // reason and its position ("at line L column C")

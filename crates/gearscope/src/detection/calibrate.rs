@@ -185,6 +185,135 @@ impl Calibration {
     }
 }
 
+/// The rule of a multi-channel calibration ([`ChannelCalibrations`]).
+pub const CHANNELS_RULE: &str = "bonferroni: the recording is damaged when any of its k channels is damaged under that channel's own threshold, each calibrated at alpha/k, so the false-alarm rate is at most the sum of the channel bounds, at most alpha (no assumption on how the channels depend on each other)";
+
+/// One channel of a [`ChannelCalibrations`]: its name and its calibration
+/// (made at `α/k`, bound to the configuration the channel was analysed in).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChannelCalibration {
+    /// The channel (column name as the input's header spells it).
+    pub channel: String,
+    /// The channel's calibration at `α/k`.
+    pub calibration: Calibration,
+}
+
+/// A calibration of several channels of one recording (`gearscope
+/// calibrate --channels`), read by `detect --channels`.
+///
+/// Rule (Bonferroni, [`CHANNELS_RULE`]): each of the `k` channels gets the
+/// split-conformal threshold of its own healthy indices at `α/k`
+/// (`k_c = ⌈(n_c + 1)(1 − α/k)⌉`, bound `b_c = (n_c + 1 − k_c)/(n_c + 1) ≤
+/// α/k`); the recording is damaged when any channel is. By the union bound
+/// `P(false alarm) ≤ Σ b_c ≤ α` however the channels are correlated. The
+/// price is more healthy windows: `⌈k/α⌉ − 1` per channel (79 for four
+/// channels at α = 5 %).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChannelCalibrations {
+    /// The method whose index this calibrates.
+    pub method: Method,
+    /// How the channels' verdicts combine ([`CHANNELS_RULE`]).
+    pub rule: String,
+    /// The recording's false-alarm rate α (each channel is calibrated at α/k).
+    pub false_alarm_rate: f64,
+    /// The recording's guaranteed bound, the sum of the channels' bounds.
+    pub false_alarm_bound: f64,
+    /// Where the healthy recordings came from.
+    pub source: String,
+    /// The channels, in the order they were given.
+    pub channels: Vec<ChannelCalibration>,
+}
+
+impl ChannelCalibrations {
+    /// Calibrates every channel of `healthy` (name, healthy indices) at
+    /// `alpha / k` and binds it to its configuration when one is given.
+    pub fn from_healthy(
+        method: Method,
+        healthy: Vec<(String, Vec<f64>, Option<Configuration>)>,
+        alpha: f64,
+        source: impl Into<String>,
+    ) -> Result<ChannelCalibrations, CalibrationError> {
+        if !(alpha > 0.0 && alpha < 1.0) {
+            return Err(CalibrationError::Rate(alpha));
+        }
+        let k = healthy.len().max(1) as f64;
+        let source = source.into();
+        let mut channels = Vec::with_capacity(healthy.len());
+        for (channel, indices, configuration) in healthy {
+            let mut cal = Calibration::from_healthy(
+                method,
+                &indices,
+                alpha / k,
+                format!("{source}, channel {channel}"),
+            )?;
+            cal.configuration = configuration;
+            channels.push(ChannelCalibration {
+                channel,
+                calibration: cal,
+            });
+        }
+        Ok(ChannelCalibrations::from_channels(
+            method, alpha, source, channels,
+        ))
+    }
+
+    /// Assembles channel calibrations already made at `alpha / k`; the
+    /// recording's bound is the sum of theirs.
+    pub fn from_channels(
+        method: Method,
+        alpha: f64,
+        source: impl Into<String>,
+        channels: Vec<ChannelCalibration>,
+    ) -> ChannelCalibrations {
+        let bound = channels
+            .iter()
+            .map(|c| c.calibration.false_alarm_bound)
+            .sum();
+        ChannelCalibrations {
+            method,
+            rule: CHANNELS_RULE.to_string(),
+            false_alarm_rate: alpha,
+            false_alarm_bound: bound,
+            source: source.into(),
+            channels,
+        }
+    }
+
+    /// The channel names, in order.
+    pub fn names(&self) -> Vec<&str> {
+        self.channels.iter().map(|c| c.channel.as_str()).collect()
+    }
+
+    /// The calibration of `channel` (exact name first, then ignoring case).
+    pub fn channel(&self, channel: &str) -> Option<&Calibration> {
+        self.channels
+            .iter()
+            .find(|c| c.channel == channel)
+            .or_else(|| {
+                self.channels
+                    .iter()
+                    .find(|c| c.channel.eq_ignore_ascii_case(channel))
+            })
+            .map(|c| &c.calibration)
+    }
+
+    /// The combined verdict of one index per channel (in the order of
+    /// [`ChannelCalibrations::channels`]): damaged when any is above its
+    /// channel's threshold (NaN is never damaged).
+    pub fn verdict(&self, indices: &[f64]) -> Verdict {
+        if self
+            .channels
+            .iter()
+            .zip(indices)
+            .any(|(c, &d)| c.calibration.verdict(d) == Verdict::Damaged)
+        {
+            Verdict::Damaged
+        } else {
+            Verdict::Healthy
+        }
+    }
+}
+
 /// `k = ⌈(n + 1)(1 − α)⌉` (1-based), computed so that rounding noise in
 /// `(n + 1)(1 − α)` cannot push an exact integer up by one.
 pub fn order_statistic(n: usize, alpha: f64) -> usize {
@@ -287,6 +416,73 @@ mod tests {
         }
         let rate = alarms as f64 / trials as f64;
         assert!((rate - 0.05).abs() < 0.006, "false-alarm rate {rate}");
+    }
+
+    #[test]
+    fn the_channel_rule_keeps_its_false_alarm_rate_on_fresh_healthy_draws() {
+        // k = 4 channels, α = 0.2: each channel at α/k = 0.05 from n = 19
+        // healthy windows (k_c = 19, bound exactly 1/20), so the combined
+        // bound is 4/20 = α. Three channels share a common factor (strongly
+        // correlated), one is independent: the union bound holds for any
+        // dependence, so the empirical rate must be at most α (binomial
+        // tolerance), and with independent channels it would approach
+        // 1 − 0.95⁴ = 0.185.
+        let mut rng = Rng(7);
+        let draw = |rng: &mut Rng| {
+            let common = rng.exponential();
+            [
+                common + 0.3 * rng.exponential(),
+                common + 0.3 * rng.exponential(),
+                0.5 * common + rng.exponential(),
+                rng.exponential(),
+            ]
+        };
+        let (mut alarms, mut trials) = (0usize, 0usize);
+        for _ in 0..3000 {
+            let healthy: Vec<[f64; 4]> = (0..19).map(|_| draw(&mut rng)).collect();
+            let per_channel = (0..4)
+                .map(|c| {
+                    (
+                        format!("a{}", c + 1),
+                        healthy.iter().map(|h| h[c]).collect(),
+                        None,
+                    )
+                })
+                .collect();
+            let cal =
+                ChannelCalibrations::from_healthy(Method::Mrdmd, per_channel, 0.2, "t").unwrap();
+            assert!((cal.false_alarm_bound - 0.2).abs() < 1e-12);
+            for c in &cal.channels {
+                assert_eq!(c.calibration.order_statistic, 19);
+                assert_eq!(c.calibration.false_alarm_rate, 0.05);
+            }
+            for _ in 0..20 {
+                trials += 1;
+                if cal.verdict(&draw(&mut rng)) == Verdict::Damaged {
+                    alarms += 1;
+                }
+            }
+        }
+        let rate = alarms as f64 / trials as f64;
+        let se = (0.2 * 0.8 / trials as f64).sqrt();
+        assert!(rate <= 0.2 + 4.0 * se, "combined false-alarm rate {rate}");
+        // the split is not vacuous: the union of four channels alarms far
+        // more often than one channel at α/k would
+        assert!(rate > 0.08, "combined false-alarm rate {rate}");
+    }
+
+    #[test]
+    fn the_channel_rule_needs_k_over_alpha_windows_per_channel() {
+        let few = vec![("a1".to_string(), vec![1.0; 40], None); 4];
+        let e = ChannelCalibrations::from_healthy(Method::Mrdmd, few, 0.05, "t").unwrap_err();
+        assert_eq!(
+            e,
+            CalibrationError::TooFew {
+                rate: 0.0125,
+                needed: 79,
+                got: 40
+            }
+        );
     }
 
     #[test]
