@@ -3,8 +3,9 @@
 # ("The GFD recordings through the front door"), made by the command line
 # alone with the real-data protocol (--preset gfd-30hz, paper Algorithm 2's
 # residual r_0 and its envelope |H(r_0)|):
-#   1. `gearscope inspect` on every recording in the data directory (gzip CSV,
-#      columns a1..a4, read as published);
+#   1. `gearscope inspect` and `gearscope detect --preset gfd-30hz --channels
+#      all --dry-run` on every recording in the data directory (gzip CSV,
+#      columns a1..a4, read as published; the plan of every channel);
 #   2. `gearscope detect --preset gfd-30hz --channels all` on one healthy and
 #      one broken-tooth recording (default: the 40 % load), every window;
 #   3. the envelope figure of the first window of each channel reduced to a
@@ -36,6 +37,8 @@ echo "== inspect every recording in $data"
 n=0
 for f in "$data"/*.csv.gz; do
     "$gs" inspect "$f" | tee "$out/inspect-$(basename "$f" .csv.gz).txt"
+    # every channel's protocol and window plan, without the mrDMD
+    "$gs" detect "$f" --preset gfd-30hz --channels all --dry-run --out "$out/plan-$(basename "$f" .csv.gz)"
     n=$((n + 1))
 done
 if [ "$n" -eq 0 ]; then

@@ -383,6 +383,9 @@ pub fn run_detect(args: &DetectArgs) -> anyhow::Result<()> {
     // the summary describes the directories beside it: the old one goes
     // before the first channel is written, the new one is written last
     io::remove_previous(&args.out.join("summary.json"))?;
+    if args.dry_run {
+        return dry_run(args, &channels, &dirs, &prepared);
+    }
     let first_protocol: Protocol = prepared[0].protocol.clone();
     let samples = prepared[0].signal.len();
     let input = prepared[0].signal.info();
@@ -467,6 +470,56 @@ pub fn run_detect(args: &DetectArgs) -> anyhow::Result<()> {
         list(&names)
     );
     eprintln!("verdict: {} ({reason})", verdict.name());
+    Ok(())
+}
+
+/// `detect --channels --dry-run`: each channel's plan ([`crate::plan`]) in
+/// its directory, then `DIR/summary.json` listing them (no mrDMD, no verdict).
+fn dry_run(
+    args: &DetectArgs,
+    channels: &[(usize, String)],
+    dirs: &[String],
+    prepared: &[detect::Prepared],
+) -> anyhow::Result<()> {
+    let mut rows = Vec::with_capacity(channels.len());
+    for (((index, name), dir), p) in channels.iter().zip(dirs).zip(prepared) {
+        let out = args.out.join(dir);
+        io::ensure_out_dir(&out)?;
+        crate::plan::write_plan(p, &args.run, &out)?;
+        rows.push(json!({
+            "channel": name,
+            "column_index": index,
+            "directory": dir,
+            "windows": p.specs.len(),
+            "samples": p.signal.len(),
+        }));
+    }
+    let mut outputs: Vec<String> = dirs.to_vec();
+    outputs.push("summary.json".into());
+    let first = &prepared[0];
+    io::write_json(
+        args.out.join("summary.json"),
+        &json!({
+            "gearscope_version": env!("CARGO_PKG_VERSION"),
+            "command": "detect",
+            "dry_run": true,
+            "input": {
+                "path": first.signal.path.display().to_string(),
+                "format": first.signal.format,
+                "columns": first.signal.columns,
+                "samples": first.signal.len(),
+            },
+            "channels": rows,
+            "verdict": null,
+            "verdict_reason": "dry run: every channel's protocol is resolved and its windows planned; no mrDMD was run",
+            "outputs": outputs,
+        }),
+    )?;
+    eprintln!(
+        "wrote {} (dry run of {} channels)",
+        args.out.display(),
+        channels.len()
+    );
     Ok(())
 }
 

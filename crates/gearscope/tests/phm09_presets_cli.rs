@@ -7,7 +7,8 @@
 //! through `gearscope detect --preset NAME --dry-run`, and the
 //! `summary.json` it writes must hold the paper's Appendix B, Table B delay
 //! and window length (`d + 15000`), the channel `acc2`, the 80-tooth output
-//! gear's revolution and the PHM sampling interval.
+//! gear's revolution and the PHM sampling interval; `--channels all` plans
+//! both accelerometers (not the tachometer) under the same protocol.
 //!
 //! What this runs: the CLI's reading of the PHM layout, the preset's
 //! protocol resolution, the window plan and the memory estimate — not the
@@ -119,6 +120,44 @@ fn every_table_b_preset_resolves_to_its_delay_and_length_through_the_cli() {
             assert_eq!(plan["windows"][m - 1]["start"], (m - 1) * length);
             assert_eq!(plan["unanalysed_tail_samples"], LINES - m * length);
             assert!(plan["memory_estimate_bytes"].as_f64().unwrap() > 0.0);
+        }
+        // both accelerometers at once: `all` leaves the tachometer out, and
+        // each channel gets the preset's protocol
+        let name = format!("phm09-spur-{hz}hz-high");
+        let out = dir.path().join(format!("{name}-channels"));
+        let (ok, _, err) = run(&[
+            "detect",
+            file.to_str().unwrap(),
+            "--preset",
+            name.as_str(),
+            "--channels",
+            "all",
+            "--dry-run",
+            "--memory-budget",
+            "none",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(ok, "{name}: {err}");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(s["dry_run"], true);
+        assert_eq!(
+            s["input"]["columns"],
+            serde_json::json!(["acc1", "acc2", "tach"])
+        );
+        let rows = s["channels"].as_array().unwrap();
+        assert_eq!(rows.len(), 2, "{s}");
+        for (i, ch) in ["acc1", "acc2"].iter().enumerate() {
+            assert_eq!(rows[i]["channel"], *ch);
+            let cs: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(out.join(ch).join("summary.json")).unwrap(),
+            )
+            .unwrap();
+            assert_eq!(cs["input"]["column"], *ch);
+            assert_eq!(cs["parameters"]["delay"], delay);
+            assert_eq!(cs["parameters"]["window"], length);
         }
     }
 }

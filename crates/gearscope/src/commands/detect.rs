@@ -65,8 +65,9 @@ pub struct DetectArgs {
     pub channels: Vec<String>,
     /// Check only: read the input, resolve the protocol, plan the windows
     /// and check the memory estimate, then write `OUT/summary.json` with the
-    /// resolved parameters and the plan; no mrDMD, no verdict.
-    #[arg(long, conflicts_with = "channels")]
+    /// resolved parameters and the plan (with `--channels`, per channel);
+    /// no mrDMD, no verdict.
+    #[arg(long)]
     pub dry_run: bool,
 }
 
