@@ -2,6 +2,7 @@
 //! Built with maturin into the `gearscope._core` extension module.
 use pyo3::prelude::*;
 
+mod batch_py;
 mod convert;
 mod detection_py;
 mod error;
@@ -21,5 +22,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     gearsim_py::register(m)?;
     detection_py::register(m)?;
     pipeline_py::register(m)?;
+    batch_py::register(m)?;
     Ok(())
 }

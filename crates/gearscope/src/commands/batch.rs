@@ -40,6 +40,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::Args;
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 
 use crate::batch::{self, CheckpointLine, Key, Row};
@@ -79,16 +80,51 @@ pub struct BatchArgs {
     pub out: PathBuf,
 }
 
-/// One recording and channel to analyse.
-#[derive(Debug, Clone)]
-struct Unit {
-    path: PathBuf,
-    hash: String,
+/// One recording and channel to analyse (serialisable: `gearscope.fleet`
+/// sends it to a Dask worker).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Unit {
+    /// The recording, as found from the inputs.
+    pub path: PathBuf,
+    /// BLAKE3 of its bytes (empty when it cannot be read).
+    pub hash: String,
     /// The column as resolved when planning (its index), or the error of
     /// the file or the channel.
-    column: Result<usize, String>,
-    channel: String,
-    dir: String,
+    pub column: Result<usize, String>,
+    /// The channel's name (empty for a file that could not be read).
+    pub channel: String,
+    /// Its output directory, relative to `--out`.
+    pub dir: String,
+}
+
+/// `gearscope batch`'s arguments parsed from a command line of their own
+/// (`argv[0]` is the program's name), as `gearscope.fleet` passes them.
+#[derive(Debug, clap::Parser)]
+#[command(name = "gearscope batch", no_binary_name = false)]
+struct Standalone {
+    #[command(flatten)]
+    args: BatchArgs,
+}
+
+/// Parses `gearscope batch`'s arguments (`argv[0]` is a program name) with
+/// the command line's own rules; an error is clap's first sentence.
+pub fn parse_args<I, T>(argv: I) -> anyhow::Result<BatchArgs>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    use clap::Parser as _;
+    match Standalone::try_parse_from(argv) {
+        Ok(s) => Ok(s.args),
+        Err(e) => {
+            let text = e.to_string();
+            let first = text
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("the batch options are invalid");
+            bail!("{}", first.trim_start_matches("error: ").trim())
+        }
+    }
 }
 
 /// Expands files, directories (recursively) and glob patterns into a
@@ -318,7 +354,7 @@ fn plan(args: &BatchArgs, paths: &[PathBuf]) -> anyhow::Result<Vec<Unit>> {
 /// The memory budget shared by the running recordings: a recording takes
 /// its estimate when it fits into what is left, in the order the recordings
 /// asked (a ticket each), so a large one is not overtaken for ever.
-struct Budget {
+pub struct Budget {
     limit: Option<f64>,
     state: Mutex<BudgetState>,
     freed: Condvar,
@@ -330,13 +366,14 @@ struct BudgetState {
     serving: u64,
 }
 
-struct Slot<'a> {
+pub struct Slot<'a> {
     budget: &'a Budget,
     bytes: f64,
 }
 
 impl Budget {
-    fn new(limit: Option<f64>) -> Budget {
+    /// A budget of `limit` bytes (`None`: unlimited).
+    pub fn new(limit: Option<f64>) -> Budget {
         Budget {
             limit,
             state: Mutex::new(BudgetState {
@@ -349,7 +386,7 @@ impl Budget {
     }
 
     /// Waits until `bytes` fit (or nothing else runs) and takes them.
-    fn acquire(&self, bytes: f64) -> Slot<'_> {
+    pub fn acquire(&self, bytes: f64) -> Slot<'_> {
         let mut s = self.state.lock().unwrap_or_else(|e| e.into_inner());
         let ticket = s.next_ticket;
         s.next_ticket += 1;
@@ -392,120 +429,247 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "no message".into())
 }
 
-/// Analyses one unit into `out/<dir>`; every failure is the row's sentence.
-fn analyse(
-    unit: &Unit,
-    args: &BatchArgs,
-    explicit: &Option<crate::detection::calibrate::Calibration>,
-    budget: &Budget,
-    options: &str,
-) -> Row {
-    let t0 = Instant::now();
-    let mut row = Row::new(
-        unit.path.display().to_string(),
-        unit.channel.clone(),
-        unit.hash.clone(),
-        options.to_string(),
-        unit.dir.clone(),
-        String::new(),
-    );
-    let work = || -> anyhow::Result<(detect::Report, Option<f64>)> {
-        let column = unit.column.clone().map_err(anyhow::Error::msg)?;
-        let preset = args.run.protocol.preset()?;
-        let signal = args
-            .run
-            .protocol
-            .read_table(&unit.path, preset.as_ref())?
-            .into_signal(Some(&ColumnSel::Index(column)))?;
-        let prepared = detect::prepare(signal, &args.run, explicit.clone())?;
-        let estimate = prepared.memory_estimate()?;
-        if let (Some(e), Some(limit)) = (estimate, budget.limit) {
-            if e > limit {
-                prepared.check_memory(args.run.protocol.memory_budget.as_deref())?;
-                bail!(
-                    "the mrDMD is estimated to need {}, more than the batch's memory budget of {}, so it was not run",
-                    crate::memory::human(e),
-                    crate::memory::human(limit)
-                );
-            }
+/// A checked batch: its arguments, the options that key its rows and,
+/// after [`Job::plan`], its units. The CLI ([`run`]) and `gearscope.fleet`
+/// (the Python package's Dask runner) share it, so that both compute the
+/// same rows, keys and tables.
+pub struct Job {
+    /// The arguments.
+    pub args: BatchArgs,
+    /// `--jobs`, or the number of cores.
+    pub jobs: usize,
+    explicit: Option<crate::detection::calibrate::Calibration>,
+    /// The memory budget (bytes) of this process's recordings.
+    pub limit: Option<f64>,
+    /// The options that change results, as JSON ([`Key::options`] hashes it).
+    pub options: String,
+    /// The recordings and channels, in the order of the table.
+    pub units: Vec<Unit>,
+}
+
+/// What [`Job::write_tables`] records in `batch.json` besides the job.
+pub struct Finished {
+    /// The command line (or call) that ran the batch.
+    pub command: Vec<String>,
+    /// Rows taken from the checkpoint.
+    pub reused: usize,
+    /// Rows computed in this run.
+    pub computed: usize,
+    /// Recordings analysed at once.
+    pub jobs: usize,
+    /// Wall seconds of the run.
+    pub wall_seconds: f64,
+    /// The timed stages.
+    pub stages: serde_json::Value,
+    /// More keys of `batch.json` (e.g. the Dask scheduler), merged in.
+    pub extra: serde_json::Map<String, serde_json::Value>,
+}
+
+impl Job {
+    /// Checks the arguments, reads the calibration, resolves the memory
+    /// budget and creates `--out`; reads no recording and takes no lock.
+    pub fn new(args: BatchArgs) -> anyhow::Result<Job> {
+        args.run.protocol.validate()?;
+        let jobs = match args.jobs {
+            Some(0) => bail!("--jobs must be at least 1"),
+            Some(j) => j,
+            None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        };
+        if args.channels.iter().any(|c| c.trim().is_empty()) {
+            bail!(
+                "--channels has an empty name; give names or indices separated by commas, or all"
+            );
         }
-        let _slot = budget.acquire(estimate.unwrap_or(0.0));
-        let dir = args.out.join(&unit.dir);
-        let report = detect::run_prepared(prepared, &args.run, &dir, Progress::hidden())?;
-        Ok((report, estimate))
-    };
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)) {
-        Ok(Ok((report, estimate))) => {
-            row.fill_from_summary(&report.summary);
-            row.memory_estimate_bytes = estimate.map(|e| e.ceil() as u64);
+        if args.channels.len() > 1 && args.channels.iter().any(|c| c.eq_ignore_ascii_case("all")) {
+            bail!("--channels all cannot be combined with channel names");
         }
-        Ok(Err(e)) => row.error = super::message(&e),
-        Err(p) => {
-            row.error = format!(
-                "gearscope failed on this recording ({}); please report it",
-                io::shown_max(&panic_text(p.as_ref()), 200)
-            )
+        let explicit = detect::explicit_calibration(&args.run)?;
+        let limit = crate::memory::budget(args.run.protocol.memory_budget.as_deref())?;
+        io::ensure_out_dir(&args.out)?;
+        let options = options_json(&args)?;
+        Ok(Job {
+            args,
+            jobs,
+            explicit,
+            limit,
+            options,
+            units: Vec::new(),
+        })
+    }
+
+    /// Expands the inputs (leaving out `--out`) and plans their units.
+    pub fn plan(&mut self) -> anyhow::Result<()> {
+        let paths = self.expand()?;
+        self.plan_paths(&paths)
+    }
+
+    /// The recordings of the inputs (leaving out `--out`), sorted.
+    pub fn expand(&self) -> anyhow::Result<Vec<PathBuf>> {
+        let paths = expand_inputs(&self.args.inputs, &self.args.out)?;
+        if paths.is_empty() {
+            bail!("the inputs name no recording");
+        }
+        Ok(paths)
+    }
+
+    /// Plans the units of `paths` (reads each file once).
+    pub fn plan_paths(&mut self, paths: &[PathBuf]) -> anyhow::Result<()> {
+        self.units = plan(&self.args, paths)?;
+        Ok(())
+    }
+
+    /// The checkpoint key of a unit's row.
+    pub fn key_of(&self, u: &Unit) -> Key {
+        Key {
+            content_hash: u.hash.clone(),
+            channel: u.channel.clone(),
+            options: blake3::hash(self.options.as_bytes()).to_hex().to_string(),
+            version: env!("CARGO_PKG_VERSION").to_string(),
         }
     }
-    row.run_time_seconds = t0.elapsed().as_secs_f64();
-    row.process_peak_rss_bytes = crate::memory::process_peak_rss();
-    row
+
+    /// `DIR/.batch.partial.jsonl`.
+    pub fn checkpoint_path(&self) -> PathBuf {
+        self.args.out.join(CHECKPOINT)
+    }
+
+    /// Per unit, the row an earlier run finished (same key, analysed, the
+    /// same directory, whose `summary.json` still exists), and how many
+    /// checkpoint lines were unreadable.
+    pub fn resume(&self) -> (Vec<Option<Row>>, usize) {
+        let (done_before, torn) = match std::fs::read_to_string(self.checkpoint_path()) {
+            Ok(text) => batch::read_checkpoint(&text),
+            Err(_) => (HashMap::new(), 0),
+        };
+        let rows = self
+            .units
+            .iter()
+            .map(|u| {
+                done_before
+                    .get(&self.key_of(u))
+                    .filter(|r| {
+                        u.column.is_ok()
+                            && r.is_ok()
+                            && r.output_dir == u.dir
+                            && self.args.out.join(&u.dir).join("summary.json").is_file()
+                    })
+                    .cloned()
+            })
+            .collect();
+        (rows, torn)
+    }
+
+    /// The row of a unit before it ran: no results, no error.
+    pub fn empty_row(&self, unit: &Unit) -> Row {
+        Row::new(
+            unit.path.display().to_string(),
+            unit.channel.clone(),
+            unit.hash.clone(),
+            self.options.clone(),
+            unit.dir.clone(),
+            String::new(),
+        )
+    }
+
+    /// Analyses one unit into `out/<dir>`; every failure is the row's
+    /// sentence.
+    pub fn analyse(&self, unit: &Unit, budget: &Budget) -> Row {
+        let t0 = Instant::now();
+        let args = &self.args;
+        let mut row = self.empty_row(unit);
+        let work = || -> anyhow::Result<(detect::Report, Option<f64>)> {
+            let column = unit.column.clone().map_err(anyhow::Error::msg)?;
+            let preset = args.run.protocol.preset()?;
+            let signal = args
+                .run
+                .protocol
+                .read_table(&unit.path, preset.as_ref())?
+                .into_signal(Some(&ColumnSel::Index(column)))?;
+            let prepared = detect::prepare(signal, &args.run, self.explicit.clone())?;
+            let estimate = prepared.memory_estimate()?;
+            if let (Some(e), Some(limit)) = (estimate, budget.limit) {
+                if e > limit {
+                    prepared.check_memory(args.run.protocol.memory_budget.as_deref())?;
+                    bail!(
+                        "the mrDMD is estimated to need {}, more than the batch's memory budget of {}, so it was not run",
+                        crate::memory::human(e),
+                        crate::memory::human(limit)
+                    );
+                }
+            }
+            let _slot = budget.acquire(estimate.unwrap_or(0.0));
+            let dir = args.out.join(&unit.dir);
+            let report = detect::run_prepared(prepared, &args.run, &dir, Progress::hidden())?;
+            Ok((report, estimate))
+        };
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(work)) {
+            Ok(Ok((report, estimate))) => {
+                row.fill_from_summary(&report.summary);
+                row.memory_estimate_bytes = estimate.map(|e| e.ceil() as u64);
+            }
+            Ok(Err(e)) => row.error = super::message(&e),
+            Err(p) => {
+                row.error = format!(
+                    "gearscope failed on this recording ({}); please report it",
+                    io::shown_max(&panic_text(p.as_ref()), 200)
+                )
+            }
+        }
+        row.run_time_seconds = t0.elapsed().as_secs_f64();
+        row.process_peak_rss_bytes = crate::memory::process_peak_rss();
+        row
+    }
+
+    /// Writes `results.parquet`, `results.csv` and (last, after removing
+    /// the previous one) `batch.json`, each atomically.
+    pub fn write_tables(&self, rows: &[Row], info: Finished) -> anyhow::Result<()> {
+        let out = &self.args.out;
+        let n_failed = rows.iter().filter(|r| !r.is_ok()).count();
+        // batch.json is written last: removed first, it describes the tables beside it
+        io::remove_previous(&out.join("batch.json"))?;
+        batch::write_parquet(&out.join("results.parquet"), rows)?;
+        batch::write_csv(&out.join("results.csv"), rows)?;
+        let mut meta = json!({
+            "gearscope_version": env!("CARGO_PKG_VERSION"),
+            "command": info.command,
+            "inputs": self.args.inputs,
+            "options": serde_json::from_str::<serde_json::Value>(&self.options).unwrap_or_default(),
+            "recordings": rows.len(),
+            "reused": info.reused,
+            "computed": info.computed,
+            "failed": n_failed,
+            "jobs": info.jobs,
+            "memory_budget_bytes": self.limit,
+            "process_peak_rss_bytes": crate::memory::process_peak_rss(),
+            "wall_seconds": info.wall_seconds,
+            "stages": info.stages,
+            "outputs": ["results.parquet", "results.csv", "batch.json"],
+        });
+        if let Some(m) = meta.as_object_mut() {
+            m.extend(info.extra);
+        }
+        io::write_json(out.join("batch.json"), &meta)?;
+        Ok(())
+    }
 }
 
 /// Runs `gearscope batch`; the exit status is 0, or [`ROWS_FAILED`] when
 /// some recordings failed.
 pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
     let t0 = Instant::now();
-    args.run.protocol.validate()?;
-    let jobs = match args.jobs {
-        Some(0) => bail!("--jobs must be at least 1"),
-        Some(j) => j,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
-    if args.channels.iter().any(|c| c.trim().is_empty()) {
-        bail!("--channels has an empty name; give names or indices separated by commas, or all");
-    }
-    if args.channels.len() > 1 && args.channels.iter().any(|c| c.eq_ignore_ascii_case("all")) {
-        bail!("--channels all cannot be combined with channel names");
-    }
-    let explicit = detect::explicit_calibration(&args.run)?;
-    let limit = crate::memory::budget(args.run.protocol.memory_budget.as_deref())?;
-    io::ensure_out_dir(&args.out)?;
-    let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
-    let paths = expand_inputs(&args.inputs, &args.out)?;
-    if paths.is_empty() {
-        bail!("the inputs name no recording");
-    }
-    let options = options_json(&args)?;
-    let key_of = |u: &Unit| Key {
-        content_hash: u.hash.clone(),
-        channel: u.channel.clone(),
-        options: blake3::hash(options.as_bytes()).to_hex().to_string(),
-        version: env!("CARGO_PKG_VERSION").to_string(),
-    };
-
+    let mut job = Job::new(args)?;
+    let _lock = crate::out_lock::OutLock::acquire(&job.args.out)?;
+    let paths = job.expand()?;
     let mut progress = Progress::new();
     progress.stage(format!("reading {} recordings", paths.len()));
-    let units = plan(&args, &paths)?;
+    job.plan_paths(&paths)?;
+    let (jobs, limit) = (job.jobs, job.limit);
+    let job = &job;
+    let units = &job.units;
 
     // what an earlier run into this directory finished
-    let checkpoint_path = args.out.join(CHECKPOINT);
-    let (done_before, torn) = match std::fs::read_to_string(&checkpoint_path) {
-        Ok(text) => batch::read_checkpoint(&text),
-        Err(_) => (HashMap::new(), 0),
-    };
-    let mut rows: Vec<Option<Row>> = units
-        .iter()
-        .map(|u| {
-            let reused = done_before.get(&key_of(u)).filter(|r| {
-                u.column.is_ok()
-                    && r.is_ok()
-                    && r.output_dir == u.dir
-                    && args.out.join(&u.dir).join("summary.json").is_file()
-            });
-            reused.cloned()
-        })
-        .collect();
+    let checkpoint_path = job.checkpoint_path();
+    let (mut rows, torn) = job.resume();
     let reused = rows.iter().filter(|r| r.is_some()).count();
     let todo: Vec<usize> = (0..units.len()).filter(|&i| rows[i].is_none()).collect();
     if reused > 0 || torn > 0 {
@@ -551,10 +715,10 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
                 let k = next.fetch_add(1, Ordering::SeqCst);
                 let Some(&i) = todo.get(k) else { break };
                 let unit = &units[i];
-                let row = analyse(unit, &args, &explicit, &budget, &options);
+                let row = job.analyse(unit, &budget);
                 if row.is_ok() {
                     let line = CheckpointLine {
-                        key: key_of(unit),
+                        key: job.key_of(unit),
                         row: row.clone(),
                     };
                     io::append_json_line(&checkpoint, &line, &checkpoint_path);
@@ -571,26 +735,7 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
                     nd - nf,
                     total - nd
                 ));
-                let channel = if row.channel.is_empty() {
-                    String::new()
-                } else {
-                    format!(" ({})", row.channel)
-                };
-                progress.println(if row.is_ok() {
-                    format!(
-                        "[{nd}/{total}] {}{channel}: {}{} in {:.1} s",
-                        row.recording,
-                        row.verdict.as_deref().unwrap_or("?"),
-                        row.damage_index
-                            .map_or(String::new(), |d| format!(", damage index {d:.1}")),
-                        row.run_time_seconds
-                    )
-                } else {
-                    format!(
-                        "[{nd}/{total}] {}{channel}: failed: {}",
-                        row.recording, row.error
-                    )
-                });
+                progress.println(row_line(&row, nd, total));
                 results
                     .lock()
                     .unwrap_or_else(|e| e.into_inner())
@@ -605,33 +750,22 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
     let timings = progress.finish();
 
     let n_failed = rows.iter().filter(|r| !r.is_ok()).count();
-    // batch.json is written last: removed first, it describes the tables beside it
-    io::remove_previous(&args.out.join("batch.json"))?;
-    batch::write_parquet(&args.out.join("results.parquet"), &rows)?;
-    batch::write_csv(&args.out.join("results.csv"), &rows)?;
     let wall = t0.elapsed().as_secs_f64();
-    io::write_json(
-        args.out.join("batch.json"),
-        &json!({
-            "gearscope_version": env!("CARGO_PKG_VERSION"),
-            "command": std::env::args().collect::<Vec<_>>(),
-            "inputs": args.inputs,
-            "options": serde_json::from_str::<serde_json::Value>(&options).unwrap_or_default(),
-            "recordings": rows.len(),
-            "reused": reused,
-            "computed": total,
-            "failed": n_failed,
-            "jobs": jobs,
-            "memory_budget_bytes": limit,
-            "process_peak_rss_bytes": crate::memory::process_peak_rss(),
-            "wall_seconds": wall,
-            "stages": timings.stages,
-            "outputs": ["results.parquet", "results.csv", "batch.json"],
-        }),
+    job.write_tables(
+        &rows,
+        Finished {
+            command: std::env::args().collect(),
+            reused,
+            computed: total,
+            jobs,
+            wall_seconds: wall,
+            stages: serde_json::to_value(&timings.stages).unwrap_or_default(),
+            extra: serde_json::Map::new(),
+        },
     )?;
     eprintln!(
         "wrote {} ({} rows: {} analysed now, {reused} reused, {n_failed} failed; {wall:.1} s)",
-        args.out.join("results.parquet").display(),
+        job.args.out.join("results.parquet").display(),
         rows.len(),
         total,
     );
@@ -640,6 +774,31 @@ pub fn run(args: BatchArgs) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// The progress line of a finished row: `[k/n] path (channel): verdict,
+/// damage index D in S s` or `… failed: sentence`.
+pub fn row_line(row: &Row, nd: usize, total: usize) -> String {
+    let channel = if row.channel.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", row.channel)
+    };
+    if row.is_ok() {
+        format!(
+            "[{nd}/{total}] {}{channel}: {}{} in {:.1} s",
+            row.recording,
+            row.verdict.as_deref().unwrap_or("?"),
+            row.damage_index
+                .map_or(String::new(), |d| format!(", damage index {d:.1}")),
+            row.run_time_seconds
+        )
+    } else {
+        format!(
+            "[{nd}/{total}] {}{channel}: failed: {}",
+            row.recording, row.error
+        )
+    }
 }
 
 #[cfg(test)]
