@@ -70,7 +70,7 @@ def cluster_start_seconds(workers):
 
     t0 = time.perf_counter()
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as c, Client(c):
+                      dashboard_address=":0") as c, Client(c):
         t1 = time.perf_counter()
     return t1 - t0, time.perf_counter() - t1
 

@@ -165,7 +165,7 @@ def _connect(scheduler: Any, n_workers: Optional[int], memory_limit: Any, needed
         return None, []
     n = n_workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           memory_limit=memory_limit, dashboard_address=None)
+                           memory_limit=memory_limit, dashboard_address=":0")
     try:
         client = Client(cluster)
         return client, [cluster, client]
