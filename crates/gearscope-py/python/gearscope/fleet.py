@@ -163,9 +163,16 @@ def _connect(scheduler: Any, n_workers: Optional[int], memory_limit: Any, needed
                          "'tcp://host:8786' or a distributed.Client")
     if not needed:
         return None, []
+    import dask
+
     n = n_workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           memory_limit=memory_limit, dashboard_address=":0")
+    # Dask's nanny sets MALLOC_TRIM_THRESHOLD_=65536 in its workers, which
+    # makes the mrDMD's large allocations 15-25 % slower (docs/benchmarks.md)
+    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               memory_limit=memory_limit, dashboard_address=":0")
     try:
         client = Client(cluster)
         return client, [cluster, client]
