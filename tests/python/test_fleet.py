@@ -5,6 +5,7 @@ cracked, corrupt and truncated recordings; the Dask table against the
 indices); a fleet run killed halfway and started again (every row exactly
 once, the CLI's checkpoint); the Parquet file's column types read back with
 pyarrow. The CLI binary is $GEARSCOPE_BIN (as in tests/oracle)."""
+import importlib.machinery
 import json
 import os
 import shutil
@@ -18,11 +19,26 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
+_META_PATH = list(sys.meta_path)
+_FIND_DISTRIBUTIONS = importlib.machinery.PathFinder.__dict__.get("find_distributions")
 distributed = pytest.importorskip("distributed")
 
 from gearscope import fleet  # noqa: E402
 
 IGNORED = {"run_time_seconds", "process_peak_rss_bytes"}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _restore_stdlib_metadata():
+    """dask imports the importlib_metadata backport (Python < 3.12), which
+    puts its finder into sys.meta_path and deletes the stdlib PathFinder's
+    find_distributions, so that the stdlib's importlib.metadata answers with
+    the backport's Message (the long description moves out of the payload,
+    which test_package.py reads); both are put back after these tests."""
+    yield
+    sys.meta_path[:] = _META_PATH
+    if _FIND_DISTRIBUTIONS is not None:
+        setattr(importlib.machinery.PathFinder, "find_distributions", _FIND_DISTRIBUTIONS)
 
 
 @pytest.fixture(scope="module")

@@ -30,6 +30,10 @@
 //!   whose key matches and whose `DIR/<dir>/summary.json` still exists;
 //!   failed rows are always retried. The tables are written atomically at
 //!   the end, the directory is locked for the run ([`crate::out_lock`]).
+//! - **Shared with Dask**: the steps are the public [`Job`] (check, plan,
+//!   resume, analyse one unit, write the tables), which the Python
+//!   package's `gearscope.fleet` (crates/gearscope-py/src/batch_py.rs)
+//!   runs on Dask workers, so both produce the same rows and checkpoint.
 
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
