@@ -11,6 +11,8 @@
 //! - [`load`]: torque → `F_var` scaling and the torque-time mapping.
 //! - [`torque`]: OpenFAST `.out` / `.outb` and CSV torque channels.
 //! - [`scenario`]: presets (the paper's figures) and the 18-scenario grid.
+//! - [`speed`]: prescribed varying speed of the driving shaft.
+//! - [`measurement`]: tachometer, structural transfer path and noise.
 //!
 //! ```
 //! let out = gearsim::scenario::preset("steady-cracked")?.run()?;
@@ -21,10 +23,12 @@
 
 pub mod error;
 pub mod load;
+pub mod measurement;
 pub mod model;
 pub mod ode;
 pub mod scenario;
 pub mod simulate;
+pub mod speed;
 pub mod torque;
 pub mod turbine;
 pub mod turbulence;
@@ -34,5 +38,6 @@ pub use load::{ForceScaling, TimeMapping, TorqueSeries, WindLoad};
 pub use model::{Backlash, Crack, Excitation, ExternalForce, GearModel, GearParams};
 pub use ode::Tolerances;
 pub use scenario::{preset, presets, Load, Scenario, ScenarioOutput};
-pub use simulate::{simulate_gear, GearSignal, GearSimConfig};
+pub use simulate::{simulate_gear, simulate_gear_with_speed, GearSignal, GearSimConfig};
+pub use speed::SpeedProfile;
 pub use turbulence::TurbulenceClass;

@@ -30,6 +30,7 @@
 //!   `θ ∈ [67°, 72°)`: hits at 67°, 427°, 787° of a signal starting at θ = 0.
 use crate::error::GearsimError;
 use crate::ode::{OdeSystem, Piece};
+use crate::speed::SpeedProfile;
 use std::f64::consts::PI;
 
 /// Dimensionless mesh frequency `Ω_mesh` of the paper's table.
@@ -324,6 +325,8 @@ pub struct GearModel {
     rev: f64,
     /// Crack window start/end as times within a revolution.
     crack_t: Option<(f64, f64)>,
+    /// A prescribed varying speed ([`crate::speed`]); `None` = constant.
+    speed: Option<SpeedProfile>,
 }
 
 /// State-space pieces of the backlash.
@@ -357,7 +360,26 @@ impl GearModel {
             te_amp,
             rev,
             crack_t,
+            speed: None,
         })
+    }
+
+    /// The same model driven at the prescribed speed `speed`
+    /// ([`crate::speed`]): every term periodic in the mesh phase follows
+    /// `Ω Φ(t)`. A constant profile leaves the model unchanged.
+    pub fn with_speed(mut self, speed: SpeedProfile) -> Result<Self, GearsimError> {
+        speed.validate()?;
+        self.speed = (!speed.is_constant()).then_some(speed);
+        Ok(self)
+    }
+
+    /// The nominal-time phase `Φ(t)` (`t` at constant speed).
+    #[inline]
+    pub fn phase(&self, t: f64) -> f64 {
+        match &self.speed {
+            None => t,
+            Some(s) => s.phase(t),
+        }
     }
 
     /// The parameters.
@@ -375,7 +397,8 @@ impl GearModel {
         match self.crack_t {
             None => false,
             Some((a, b)) => {
-                let tr = t - (t / self.rev).floor() * self.rev;
+                let p = self.phase(t);
+                let tr = p - (p / self.rev).floor() * self.rev;
                 tr >= a && tr < b
             }
         }
@@ -384,6 +407,9 @@ impl GearModel {
     /// Mesh stiffness `K(t)` without the crack, and the forcing `F_m + F_te(t) + F_var(t)`.
     #[inline]
     fn stiffness_and_force(&self, t: f64) -> (f64, f64) {
+        if let Some(sp) = &self.speed {
+            return self.stiffness_and_force_varying(sp, t);
+        }
         let c1 = (self.params.mesh_frequency * t).cos();
         let c2 = 2.0 * c1 * c1 - 1.0;
         let c3 = c1 * (4.0 * c1 * c1 - 3.0);
@@ -393,6 +419,31 @@ impl GearModel {
             + self.te_amp[0] * c1
             + self.te_amp[1] * c2
             + self.te_amp[2] * c3;
+        if let Some(fv) = &self.force {
+            f += fv.at(t);
+        }
+        (stiff, f)
+    }
+
+    /// [`Self::stiffness_and_force`] at the prescribed speed `sp`: `K(φ)` and
+    /// `F_te = Σ F_tej [(jφ̇)² cos jφ + j φ̈ sin jφ]` ([`crate::speed`]).
+    fn stiffness_and_force_varying(&self, sp: &SpeedProfile, t: f64) -> (f64, f64) {
+        let w = self.params.mesh_frequency;
+        let phi = w * sp.phase(t);
+        let (dphi, ddphi) = (w * sp.rate(t), w * sp.rate_derivative(t));
+        let (s1, c1) = phi.sin_cos();
+        let c2 = 2.0 * c1 * c1 - 1.0;
+        let c3 = c1 * (4.0 * c1 * c1 - 3.0);
+        let s2 = 2.0 * s1 * c1;
+        let s3 = s1 * (3.0 - 4.0 * s1 * s1);
+        let k = &self.params.stiffness_harmonics;
+        let stiff = 1.0 - k[0] * c1 - k[1] * c2 - k[2] * c3;
+        let e = &self.params.te_harmonics;
+        let mut f = self.params.mean_force;
+        for (j, (c, s)) in [(c1, s1), (c2, s2), (c3, s3)].into_iter().enumerate() {
+            let j = (j + 1) as f64;
+            f += e[(j as usize) - 1] * ((j * dphi).powi(2) * c + j * ddphi * s);
+        }
         if let Some(fv) = &self.force {
             f += fv.at(t);
         }
@@ -509,6 +560,30 @@ impl OdeSystem<2> for GearModel {
 
     fn next_breakpoint(&self, t: f64) -> f64 {
         let mut next = f64::INFINITY;
+        if let Some(sp) = &self.speed {
+            // the crack edges in phase, mapped back to time; the profile's kinks
+            if let Some((a, b)) = self.crack_t {
+                let p = sp.phase(t);
+                let base = (p / self.rev).floor() * self.rev;
+                let target = [base + a, base + b, base + self.rev + a, base + self.rev + b]
+                    .into_iter()
+                    .filter(|&c| c > p)
+                    .fold(f64::INFINITY, f64::min);
+                let tc = sp.time_of_phase(t, target);
+                if tc > t {
+                    next = next.min(tc);
+                }
+            }
+            for k in sp.breakpoints() {
+                if k > t {
+                    next = next.min(k);
+                }
+            }
+            if let Some(f) = &self.force {
+                next = next.min(f.next_knot(t));
+            }
+            return next;
+        }
         if let Some((a, b)) = self.crack_t {
             let k = (t / self.rev).floor();
             let base = k * self.rev;

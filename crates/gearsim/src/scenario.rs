@@ -15,7 +15,8 @@ use crate::error::GearsimError;
 use crate::load::{torque_to_force, ForceScaling, TimeMapping, TorqueSeries, WindLoad};
 use crate::model::{Crack, Excitation, ExternalForce, GearParams, OUTPUT_STEP, PAPER_SAMPLES};
 use crate::ode::Tolerances;
-use crate::simulate::{simulate_gear, GearSignal, GearSimConfig};
+use crate::simulate::{simulate_gear_with_speed, GearSignal, GearSimConfig};
+use crate::speed::SpeedProfile;
 
 /// The external load of a scenario.
 #[derive(Clone, Debug, PartialEq)]
@@ -131,8 +132,14 @@ impl Scenario {
 
     /// Runs the scenario.
     pub fn run(&self) -> Result<ScenarioOutput, GearsimError> {
+        self.run_with_speed(SpeedProfile::Constant)
+    }
+
+    /// Runs the scenario with the driving shaft at the prescribed speed
+    /// `speed` ([`crate::speed`]).
+    pub fn run_with_speed(&self, speed: SpeedProfile) -> Result<ScenarioOutput, GearsimError> {
         let (cfg, parts) = self.build()?;
-        let signal = simulate_gear(&cfg)?;
+        let signal = simulate_gear_with_speed(&cfg, speed)?;
         Ok(ScenarioOutput {
             signal,
             force: parts.force,

@@ -17,9 +17,14 @@
 //!
 //! Same configuration, same output, bit for bit (no randomness here; the
 //! turbulence is seeded upstream).
+//!
+//! [`simulate_gear_with_speed`] runs the same protocol with a prescribed
+//! varying speed ([`crate::speed`]); `angle_deg` is then `360° Φ(t)/T_rev`
+//! (still 0 at `t = 0`), the output grid stays uniform in time.
 use crate::error::GearsimError;
 use crate::model::{Crack, ExternalForce, GearModel, GearParams, OUTPUT_STEP, PAPER_SAMPLES};
 use crate::ode::{integrate, Stats, Tolerances};
+use crate::speed::SpeedProfile;
 
 /// Everything the gear simulation needs.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,8 +104,18 @@ impl GearSimConfig {
 
 /// Simulates the gear pair (see the module docs for the protocol).
 pub fn simulate_gear(cfg: &GearSimConfig) -> Result<GearSignal, GearsimError> {
+    simulate_gear_with_speed(cfg, SpeedProfile::Constant)
+}
+
+/// Simulates the gear pair driven at the prescribed speed `speed` (module
+/// docs; [`SpeedProfile::Constant`] is [`simulate_gear`]).
+pub fn simulate_gear_with_speed(
+    cfg: &GearSimConfig,
+    speed: SpeedProfile,
+) -> Result<GearSignal, GearsimError> {
     cfg.validate()?;
-    let model = GearModel::new(cfg.params.clone(), cfg.crack, cfg.force.clone())?;
+    let model =
+        GearModel::new(cfg.params.clone(), cfg.crack, cfg.force.clone())?.with_speed(speed)?;
     let n = cfg.samples;
     let dt = cfg.dt;
     let t_end = (n - 1) as f64 * dt;
@@ -123,7 +138,7 @@ pub fn simulate_gear(cfg: &GearSimConfig) -> Result<GearSignal, GearsimError> {
     let rev = cfg.params.revolution_period();
     let push = |out: &mut GearSignal, t: f64, x: f64, v: f64, a: f64| {
         out.t.push(t);
-        out.angle_deg.push(360.0 * t / rev);
+        out.angle_deg.push(360.0 * model.phase(t) / rev);
         out.acc.push(a);
         out.x.push(x);
         out.v.push(v);
