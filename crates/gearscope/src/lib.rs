@@ -5,6 +5,7 @@
 //! ([`sigproc`]) and the simulator ([`gearsim`]) into the damage-detection
 //! pipeline, file I/O, figures and the command-line tool.
 
+pub mod angle;
 pub mod batch;
 pub mod commands;
 pub mod detection;

@@ -11,6 +11,7 @@ pub mod emd;
 pub mod error;
 pub mod hilbert;
 mod numeric;
+pub mod order_tracking;
 pub mod peaks;
 pub mod spectrum;
 pub mod spline;
@@ -23,6 +24,9 @@ pub use error::Error;
 pub use hilbert::{
     analytic_signal, hilbert_features, instantaneous_amplitude, instantaneous_frequency,
     instantaneous_phase, squared_amplitude, unwrap_phase, HilbertFeatures, HilbertTransform,
+};
+pub use order_tracking::{
+    mesh_speed_track, pulse_angles, resample_to_angle, MeshSpeed, OrderTracked, ShaftAngle,
 };
 pub use peaks::{
     find_peaks, local_maxima, peak_prominences, peak_widths, Bound, FindPeaks, Peaks, Prominences,

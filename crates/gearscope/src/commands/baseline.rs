@@ -5,6 +5,7 @@
 //! ```text
 //! gearscope baseline fft INPUT [--column C] [--fs HZ | --dt DT] [--mesh-period SAMPLES] [--harmonics H] --out DIR
 //! gearscope baseline tsa INPUT [--column C] [--period SAMPLES | --tach COLUMN] [--fs HZ | --dt DT] --out DIR
+//! gearscope baseline tsa INPUT --tach COLUMN --pulses-per-rev N [--gear-ratio R] [--samples-per-rev M] --out DIR
 //! gearscope baseline emd INPUT [--column C] [--max-imf K] [--fs HZ | --dt DT] --out DIR
 //! ```
 //!
@@ -26,6 +27,13 @@
 //! cycles per unit of that time (Hz for seconds). Time axes of the figures
 //! are in degrees of the damaged gear when the input has an `angle_deg`
 //! column (as `gearscope simulate` writes).
+//!
+//! With `--pulses-per-rev` (and `--tach`) or `--speed-from-mesh`, any
+//! method runs on the signal order-tracked onto `M` samples per revolution
+//! of the monitored gear ([`crate::angle`], docs/order-tracking.md): axes in
+//! gear degrees, the mesh period `M / teeth` angle samples, and the
+//! summary's `order_tracking` block. `--tach` alone keeps the pulse-synchronous
+//! TSA of earlier releases.
 //!
 //! The mesh period defaults to the simulator's `2π/Ω_mesh = 4π` time units
 //! = `4π/0.015 ≈ 837.758` samples (DESIGN.md §2). The paper's TSA period
@@ -73,9 +81,22 @@ pub struct BaselineArgs {
     /// TSA period in samples (non-integer allowed; default: the mesh period).
     #[arg(long, conflicts_with = "tach", allow_hyphen_values = true)]
     pub period: Option<f64>,
-    /// TSA with a tachometer column of the input: pulses at its rising mid-level crossings.
+    /// TSA with a tachometer column of the input: pulses at its rising
+    /// mid-level crossings; with --pulses-per-rev, order tracking onto
+    /// uniform gear angle instead.
     #[arg(long)]
     pub tach: Option<String>,
+    /// Tachometer pulses per revolution of its shaft: resample onto uniform
+    /// angle of the monitored gear (needs --tach).
+    #[arg(long)]
+    pub pulses_per_rev: Option<usize>,
+    /// Revolutions of the monitored gear per tachometer-shaft revolution [default: 1].
+    #[arg(long)]
+    pub gear_ratio: Option<f64>,
+    /// Without a tachometer: order-track with the speed of the mesh harmonic
+    /// of this order (orders of the monitored gear).
+    #[arg(long, conflicts_with = "tach")]
+    pub speed_from_mesh: Option<f64>,
     /// EMD: stop after K IMFs (K <= 0: no limit, as PyEMD's max_imf).
     #[arg(long, allow_hyphen_values = true)]
     pub max_imf: Option<i64>,
@@ -185,11 +206,43 @@ pub fn run(args: BaselineArgs) -> anyhow::Result<()> {
         None => None,
     };
     let sig = table.into_signal(sel.as_ref())?;
-    let mesh_period = args.mesh_period.unwrap_or(DEFAULT_MESH_PERIOD);
+    let angle = crate::angle::AngleArgs {
+        tach: args.tach.clone().filter(|_| args.pulses_per_rev.is_some()),
+        pulses_per_rev: args.pulses_per_rev,
+        gear_ratio: args.gear_ratio,
+        speed_from_mesh: args.speed_from_mesh,
+    };
+    if args.pulses_per_rev.is_some() && args.tach.is_none() {
+        bail!("--pulses-per-rev needs --tach COLUMN");
+    }
+    angle.validate()?;
+    let (sig, tach, tracking) = if angle.active() {
+        let fs = match (args.fs, args.dt) {
+            (Some(f), _) => Some(f),
+            (None, Some(dt)) => Some(1.0 / dt),
+            _ => sig.sample_rate,
+        };
+        let m = crate::angle::requested_samples_per_rev(args.samples_per_rev)?;
+        let (s, t) = crate::angle::track(sig, tach.as_deref(), &angle, m, fs)?;
+        for line in &t.messages {
+            eprintln!("{line}");
+        }
+        (s, None, Some(t))
+    } else {
+        (sig, tach, None)
+    };
+    let mesh_period = args.mesh_period.unwrap_or(match &tracking {
+        Some(t) => t.samples_per_rev as f64 / args.teeth.max(1) as f64,
+        None => DEFAULT_MESH_PERIOD,
+    });
     if !(mesh_period.is_finite() && mesh_period > 0.0) {
         bail!("--mesh-period must be a finite positive number of samples, got {mesh_period}");
     }
-    let dt = time_step(&args, &sig)?;
+    // the angle samples of an order-tracked signal have no time step
+    let dt = match &tracking {
+        Some(_) => None,
+        None => time_step(&args, &sig)?,
+    };
     io::ensure_out_dir(&args.out)?;
     let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
     // summary.json is written last: removing the previous one first means a
@@ -252,6 +305,9 @@ pub fn run(args: BaselineArgs) -> anyhow::Result<()> {
         }
     }
     summary["samples_per_rev"] = json!(ctx.samples_per_rev());
+    if let Some(t) = &tracking {
+        summary["order_tracking"] = t.json.clone();
+    }
     summary["run_time_s"] = json!(start.elapsed().as_secs_f64());
     io::write_json(args.out.join("summary.json"), &summary)?;
     Ok(())

@@ -49,6 +49,9 @@ pub struct DetectArgs {
     /// Detector options, calibration and figures (shared with `batch`).
     #[command(flatten)]
     pub run: DetectRunArgs,
+    /// Order tracking: analyse in degrees of the monitored gear.
+    #[command(flatten)]
+    pub angle: crate::angle::AngleArgs,
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
@@ -167,16 +170,24 @@ pub fn run(args: DetectArgs) -> anyhow::Result<()> {
     args.run.protocol.validate()?;
     let explicit = explicit_calibration(&args.run)?;
     let preset = args.run.protocol.preset()?;
-    let signal = args
-        .run
-        .protocol
-        .read_signal(&args.input, preset.as_ref())?;
-    let prepared = prepare(signal, &args.run, explicit)?;
+    // with --tach or --speed-from-mesh the signal is resampled onto
+    // uniform gear angle first (crate::angle)
+    let (signal, tracking) = crate::angle::read_signal(
+        &args.run.protocol,
+        &args.angle,
+        &args.input,
+        preset.as_ref(),
+    )?;
+    let run_opts = crate::angle::angle_domain_run_args(&args.run, tracking.as_ref());
+    let prepared = prepare(signal, &run_opts, explicit)?;
     // the memory estimate before any work (one window at a time)
     prepared.check_memory(args.run.protocol.memory_budget.as_deref())?;
     io::ensure_out_dir(&args.out)?;
     let _lock = crate::out_lock::OutLock::acquire(&args.out)?;
-    let report = run_prepared(prepared, &args.run, &args.out, progress)?;
+    let mut report = run_prepared(prepared, &run_opts, &args.out, progress)?;
+    if let Some(t) = &tracking {
+        crate::angle::annotate_summary(&args.out, &mut report.summary, t)?;
+    }
     for line in &report.messages {
         eprintln!("{line}");
     }

@@ -8,15 +8,25 @@
 //! `t,angle_deg,acc,x,v`; NPY is a 2-D float64 array of shape `(n, 5)` with
 //! the columns in the same order.
 //!
+//! Recordings of real-data shape (docs/simulator.md, "Speed profiles" and
+//! "Measurement chain"), only with their options, so that the default output
+//! is unchanged: `--speed-profile` drives the shaft at a varying speed
+//! (`angle_deg` then follows it), `--tach-pulses N` appends a `tach` column
+//! (0/5 V, N pulses per revolution of a shaft turning `--tach-ratio` times
+//! per damaged-gear revolution), `--resonance ORDERS:ZETA` and `--snr DB`
+//! append a `measured` column (the acceleration through the case's
+//! resonance, then with seeded white noise, `--noise-seed`).
+//!
 //! A `--preset` sets a starting scenario; the other flags override it.
 //! `--severity S` implies `--crack`. `--seed` and `--turbulence-class` act on
 //! synthetic wind only.
 use anyhow::{bail, Context};
 use clap::Args;
 use gearsim::load::{TimeMapping, NATURAL_FREQUENCY};
+use gearsim::measurement::Resonance;
 use gearsim::scenario::{presets, Load, Scenario};
 use gearsim::torque::read_torque;
-use gearsim::{Excitation, Tolerances, TurbulenceClass, WindLoad};
+use gearsim::{Excitation, SpeedProfile, Tolerances, TurbulenceClass, WindLoad};
 use std::path::PathBuf;
 
 /// Arguments of `gearscope simulate`.
@@ -66,6 +76,32 @@ pub struct SimulateArgs {
     /// model time units per second.
     #[arg(long)]
     pub torque_mapping: Option<String>,
+    /// Speed of the driving shaft relative to the nominal one: constant,
+    /// ramp:FROM:TO (linear over the record, e.g. ramp:0.8:1.2) or
+    /// drift:AMPL:PERIOD (1 + AMPL sin(2π t/P), P in nominal revolutions of
+    /// the damaged gear, e.g. drift:0.2:1.5) [default: constant].
+    #[arg(long)]
+    pub speed_profile: Option<String>,
+    /// Append a tachometer column `tach` (0/5 V) with this many pulses per
+    /// revolution of the tachometer shaft.
+    #[arg(long)]
+    pub tach_pulses: Option<usize>,
+    /// Revolutions of the tachometer shaft per revolution of the damaged
+    /// gear (needs --tach-pulses) [default: 1].
+    #[arg(long)]
+    pub tach_ratio: Option<f64>,
+    /// Structural resonance of the sensor path as ORDERS:ZETA (frequency in
+    /// multiples of the nominal mesh frequency, damping ratio), applied to
+    /// the acceleration in the appended column `measured`.
+    #[arg(long)]
+    pub resonance: Option<String>,
+    /// Signal-to-noise ratio in dB of white measurement noise added to the
+    /// `measured` column.
+    #[arg(long, allow_negative_numbers = true)]
+    pub snr: Option<f64>,
+    /// Seed of the measurement noise (needs --snr) [default: 0].
+    #[arg(long)]
+    pub noise_seed: Option<u64>,
     /// Output file (.csv or .npy).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -100,28 +136,111 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     };
     let _lock = crate::out_lock::OutLock::acquire_file(&out)?;
     let scenario = build_scenario(&args)?;
-    let result = scenario.run()?;
+    let chain = measurement_chain(&args, &scenario)?;
+    let result = scenario.run_with_speed(chain.speed)?;
     let s = &result.signal;
-    let header = ["t", "angle_deg", "acc", "x", "v"];
-    match kind {
-        OutKind::Csv => {
-            crate::io::write_csv(&out, &header, &[&s.t, &s.angle_deg, &s.acc, &s.x, &s.v])?
+    let mut header = vec!["t", "angle_deg", "acc", "x", "v"];
+    let mut columns: Vec<Vec<f64>> = Vec::new();
+    if let Some((pulses, ratio)) = chain.tach {
+        header.push("tach");
+        columns.push(gearsim::measurement::tachometer(
+            &s.angle_deg,
+            pulses,
+            ratio,
+        )?);
+    }
+    if chain.resonance.is_some() || chain.snr.is_some() {
+        let mut m = match &chain.resonance {
+            Some(r) => r.apply(&s.acc, scenario.dt)?,
+            None => s.acc.clone(),
+        };
+        if let Some(snr) = chain.snr {
+            m = gearsim::measurement::add_noise(&m, snr, chain.noise_seed)?;
         }
+        header.push("measured");
+        columns.push(m);
+    }
+    let mut all: Vec<&[f64]> = vec![&s.t, &s.angle_deg, &s.acc, &s.x, &s.v];
+    all.extend(columns.iter().map(|c| c.as_slice()));
+    match kind {
+        OutKind::Csv => crate::io::write_csv(&out, &header, &all)?,
         OutKind::Npy => {
-            let n = s.t.len();
-            let mut data = Vec::with_capacity(n * 5);
+            let (n, k) = (s.t.len(), all.len());
+            let mut data = Vec::with_capacity(n * k);
             for i in 0..n {
-                data.extend_from_slice(&[s.t[i], s.angle_deg[i], s.acc[i], s.x[i], s.v[i]]);
+                data.extend(all.iter().map(|c| c[i]));
             }
-            crate::io::write_npy_2d(&out, n, 5, &data)?
+            crate::io::write_npy_2d(&out, n, k, &data)?
         }
     }
     println!(
-        "wrote {} samples (t, angle_deg, acc, x, v) to {}",
+        "wrote {} samples ({}) to {}",
         s.t.len(),
+        header.join(", "),
         out.display()
     );
     Ok(())
+}
+
+/// The options of a recording of real-data shape (speed, tachometer,
+/// transfer path, noise), checked.
+struct Chain {
+    speed: SpeedProfile,
+    tach: Option<(usize, f64)>,
+    resonance: Option<Resonance>,
+    snr: Option<f64>,
+    noise_seed: u64,
+}
+
+fn measurement_chain(args: &SimulateArgs, scn: &Scenario) -> anyhow::Result<Chain> {
+    let params = gearsim::GearParams::with_excitation(scn.excitation);
+    let span = (scn.samples - 1) as f64 * scn.dt;
+    let speed = match &args.speed_profile {
+        None => SpeedProfile::Constant,
+        Some(p) => SpeedProfile::parse(p, span, params.revolution_period())?,
+    };
+    let tach = match (args.tach_pulses, args.tach_ratio) {
+        (Some(0), _) => bail!("--tach-pulses must be at least 1"),
+        (Some(n), r) => {
+            let r = r.unwrap_or(1.0);
+            if !(r > 0.0 && r.is_finite()) {
+                bail!("--tach-ratio must be a positive number (got {r})");
+            }
+            Some((n, r))
+        }
+        (None, Some(_)) => bail!("--tach-ratio needs --tach-pulses N"),
+        (None, None) => None,
+    };
+    let resonance = match &args.resonance {
+        None => None,
+        Some(text) => {
+            let parsed = text.split_once(':').and_then(|(a, b)| {
+                Some((a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?))
+            });
+            let Some((orders, zeta)) = parsed else {
+                bail!("--resonance must be ORDERS:ZETA, e.g. 3.5:0.05 (got '{text}')");
+            };
+            Some(Resonance::at_mesh_orders(
+                orders,
+                zeta,
+                params.mesh_frequency,
+            )?)
+        }
+    };
+    if let Some(snr) = args.snr {
+        if !snr.is_finite() {
+            bail!("--snr must be a finite number of dB (got {snr})");
+        }
+    } else if args.noise_seed.is_some() {
+        bail!("--noise-seed needs --snr DB");
+    }
+    Ok(Chain {
+        speed,
+        tach,
+        resonance,
+        snr: args.snr,
+        noise_seed: args.noise_seed.unwrap_or(0),
+    })
 }
 
 fn build_scenario(args: &SimulateArgs) -> anyhow::Result<Scenario> {

@@ -1,0 +1,294 @@
+//! Order tracking end to end (docs/order-tracking.md): a simulated cracked
+//! gear whose speed drifts by ±20 %, with an 8-pulse tachometer, through
+//! `gearscope simulate` and `gearscope detect --tach`. The crack is located
+//! within 2° of its window only with the resampling; the same recording
+//! analysed at the nominal samples per revolution is not.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+mod common;
+use common::run;
+
+/// Four nominal revolutions of the damaged gear (13404 samples each).
+const SAMPLES: &str = "53616";
+/// Angle samples per gear revolution after resampling (64 per mesh period).
+const M: &str = "1024";
+
+/// Simulates the drifting recording and writes `acc,tach` (no time or angle
+/// column: the shape of a real recording); returns it with the true gear
+/// angle at every sample.
+fn drifting_recording(dir: &Path) -> (PathBuf, Vec<f64>, Vec<f64>) {
+    let sim = dir.join("sim.csv");
+    let (ok, _, err) = run(&[
+        "simulate",
+        "--crack",
+        "--samples",
+        SAMPLES,
+        "--speed-profile",
+        "drift:0.2:1.5",
+        "--tach-pulses",
+        "8",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let table = gearscope::io::read_table(&sim).unwrap();
+    let col = |name: &str| {
+        table
+            .column(&name.parse().unwrap())
+            .unwrap_or_else(|e| panic!("{name}: {e}"))
+            .to_vec()
+    };
+    let (acc, tach, angle) = (col("acc"), col("tach"), col("angle_deg"));
+    // the speed really drifts by about ±20 %
+    let rate: Vec<f64> = angle.windows(2).map(|w| w[1] - w[0]).collect();
+    let (lo, hi) = rate
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(l, h), &r| (l.min(r), h.max(r)));
+    let nominal = 360.0 / 13404.13;
+    assert!(lo < 0.82 * nominal && hi > 1.18 * nominal, "{lo} {hi}");
+    let mut text = String::from("acc,tach\n");
+    for (a, t) in acc.iter().zip(&tach) {
+        text.push_str(&format!("{a:.17e},{t}\n"));
+    }
+    let rec = dir.join("drift.csv");
+    std::fs::write(&rec, text).unwrap();
+    (rec, tach, angle)
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+fn angular_distance(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(360.0);
+    d.min(360.0 - d)
+}
+
+/// Distance of `loc` from the crack window [67°, 72°) (0 inside).
+fn from_crack(loc: f64) -> f64 {
+    let a = loc.rem_euclid(360.0);
+    if (67.0..72.0).contains(&a) {
+        0.0
+    } else {
+        angular_distance(a, 67.0).min(angular_distance(a, 72.0))
+    }
+}
+
+#[test]
+fn the_crack_is_located_in_gear_degrees_only_with_the_tachometer() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, tach, angle) = drifting_recording(dir.path());
+    // angle 0 of the tracking is the first detected pulse: its true gear angle
+    let pulses = sigproc::tach::pulses_with_hysteresis(&tach, 0.1).unwrap();
+    let k = pulses[0].floor() as usize;
+    let first = angle[k] + (pulses[0] - k as f64) * (angle[k + 1] - angle[k]);
+    assert!((first - 45.0).abs() < 0.01, "first pulse at {first}°");
+
+    let out = dir.path().join("tach");
+    let start = Instant::now();
+    let (ok, _, err) = run(&[
+        "detect",
+        rec.to_str().unwrap(),
+        "--tach",
+        "tach",
+        "--pulses-per-rev",
+        "8",
+        "--samples-per-rev",
+        M,
+        "--max-level",
+        "6",
+        "--no-figures",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let seconds = start.elapsed().as_secs_f64();
+    assert!(ok, "{err}");
+    assert!(!err.contains("rejected"), "{err}");
+    let s = summary(&out);
+    let ot = &s["order_tracking"];
+    assert_eq!(ot["source"], "tachometer");
+    assert_eq!(ot["samples_per_rev"], 1024);
+    assert_eq!(ot["rejected_pulses"], 0);
+    assert_eq!(s["detection"]["periodic"], true, "{}", s["detection"]);
+    let loc = s["detection"]["location_deg"].as_f64().unwrap();
+    // gear degrees from the first pulse, back to the gear's own zero
+    let located = loc + first;
+    assert!(
+        from_crack(located) <= 2.0,
+        "located at {located}° (tracking {loc}° + first pulse {first}°)"
+    );
+    assert!(seconds < 30.0, "detect --tach took {seconds:.1} s");
+
+    // the same recording at the nominal rate (what detect assumes without a
+    // tachometer): no periodic detection at the crack
+    let out2 = dir.path().join("plain");
+    let (ok, _, err) = run(&[
+        "detect",
+        rec.to_str().unwrap(),
+        "--samples-per-rev",
+        "13404.13",
+        "--max-level",
+        "6",
+        "--delay",
+        "42000",
+        "--no-figures",
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let s2 = summary(&out2);
+    let periodic = s2["detection"]["periodic"].as_bool().unwrap_or(false);
+    let loc2 = s2["detection"]["location_deg"].as_f64();
+    let located_without = periodic && loc2.is_some_and(|l| from_crack(l) <= 2.0);
+    assert!(
+        !located_without,
+        "without --tach: periodic {periodic}, location {loc2:?}"
+    );
+}
+
+#[test]
+fn outlier_pulses_give_one_warning_and_bad_options_one_sentence() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, _, _) = drifting_recording(dir.path());
+    // add a spurious pulse: a short 5 V blip in the middle of a low phase
+    let text = std::fs::read_to_string(&rec).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut low_run = 0;
+    let mut spot = None;
+    for (i, l) in lines.iter().enumerate().skip(20_000) {
+        if l.ends_with(",0") {
+            low_run += 1;
+            if low_run == 300 {
+                spot = Some(i);
+                break;
+            }
+        } else {
+            low_run = 0;
+        }
+    }
+    let spot = spot.expect("a low phase");
+    for line in lines.iter_mut().skip(spot).take(3) {
+        let acc = line.split(',').next().unwrap().to_string();
+        *line = format!("{acc},5");
+    }
+    let bad = dir.path().join("blip.csv");
+    std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
+    let out = dir.path().join("o");
+    let (ok, _, err) = run(&[
+        "detect",
+        bad.to_str().unwrap(),
+        "--tach",
+        "tach",
+        "--pulses-per-rev",
+        "8",
+        "--samples-per-rev",
+        "256",
+        "--max-level",
+        "4",
+        "--no-figures",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let warnings: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("rejected as outliers"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "{err}");
+    assert!(warnings[0].starts_with("warning: 1 of "), "{}", warnings[0]);
+    assert_eq!(summary(&out)["order_tracking"]["rejected_pulses"], 1);
+
+    for (args, needle) in [
+        (vec!["--tach", "tach"], "--tach needs --pulses-per-rev"),
+        (
+            vec!["--pulses-per-rev", "8"],
+            "--pulses-per-rev needs --tach",
+        ),
+        (
+            vec![
+                "--tach",
+                "tach",
+                "--pulses-per-rev",
+                "8",
+                "--samples-per-rev",
+                "100.5",
+            ],
+            "whole number",
+        ),
+        (
+            vec!["--tach", "nope", "--pulses-per-rev", "8"],
+            "tachometer column",
+        ),
+        (vec!["--tach", "acc", "--pulses-per-rev", "0"], "at least 1"),
+    ] {
+        let mut a = vec!["detect", rec.to_str().unwrap()];
+        a.extend(args.iter().copied());
+        a.extend(["--out", out.to_str().unwrap()]);
+        let (ok, _, err) = run(&a);
+        assert!(!ok, "{args:?} succeeded");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn speed_from_mesh_states_its_uncertainty_and_baseline_tsa_tracks() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, _, _) = drifting_recording(dir.path());
+    let out = dir.path().join("mesh");
+    let (ok, _, err) = run(&[
+        "detect",
+        rec.to_str().unwrap(),
+        "--column",
+        "acc",
+        "--speed-from-mesh",
+        "16",
+        "--samples-per-rev",
+        "512",
+        "--max-level",
+        "5",
+        "--no-figures",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(err.contains("standard error"), "{err}");
+    let ot = summary(&out)["order_tracking"].clone();
+    assert_eq!(ot["source"], "mesh harmonic");
+    let se = ot["frequency_std_error"].as_f64().unwrap();
+    let res = ot["frequency_resolution"].as_f64().unwrap();
+    assert!((se - res / 12f64.sqrt()).abs() < 1e-15);
+    // the tracked mesh band covers the ±20 % drift around the nominal
+    // 16 / 13404 cycles per sample
+    let nominal = 16.0 / 13404.13;
+    let (lo, hi) = (
+        ot["mesh_frequency_min"].as_f64().unwrap(),
+        ot["mesh_frequency_max"].as_f64().unwrap(),
+    );
+    assert!(lo < 0.85 * nominal && hi > 1.15 * nominal, "{lo} {hi}");
+    assert!(lo > 0.7 * nominal && hi < 1.3 * nominal, "{lo} {hi}");
+
+    let tsa = dir.path().join("tsa");
+    let (ok, _, err) = run(&[
+        "baseline",
+        "tsa",
+        rec.to_str().unwrap(),
+        "--column",
+        "acc",
+        "--tach",
+        "tach",
+        "--pulses-per-rev",
+        "8",
+        "--samples-per-rev",
+        "1024",
+        "--out",
+        tsa.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let s = summary(&tsa);
+    assert_eq!(s["mesh_period_samples"], 64.0);
+    assert_eq!(s["order_tracking"]["samples_per_rev"], 1024);
+    let avg = gearscope::io::read_signal(tsa.join("tsa.npy"), None).unwrap();
+    assert_eq!(avg.values.len(), 64);
+}
