@@ -2,7 +2,10 @@
 //! gear whose speed drifts by ±20 %, with an 8-pulse tachometer, through
 //! `gearscope simulate` and `gearscope detect --tach`. The crack is located
 //! within 2° of its window only with the resampling; the same recording
-//! analysed at the nominal samples per revolution is not.
+//! resampled at the nominal constant speed (a tachometer that knows nothing
+//! of the drift, i.e. the constant-rate assumption) is not. (A full-rate run
+//! without resampling, 53616 samples with the default delay, takes minutes
+//! and is left out.)
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -25,7 +28,7 @@ fn drifting_recording(dir: &Path) -> (PathBuf, Vec<f64>, Vec<f64>) {
         "--samples",
         SAMPLES,
         "--speed-profile",
-        "drift:0.2:1.5",
+        "drift:0.2:3",
         "--tach-pulses",
         "8",
         "--out",
@@ -39,17 +42,26 @@ fn drifting_recording(dir: &Path) -> (PathBuf, Vec<f64>, Vec<f64>) {
             .unwrap_or_else(|e| panic!("{name}: {e}"))
             .to_vec()
     };
-    let (acc, tach, angle) = (col("acc"), col("tach"), col("angle_deg"));
+    let (acc, tach, angle, t) = (col("acc"), col("tach"), col("angle_deg"), col("t"));
+    // a tachometer of the same kind at the constant nominal speed: order
+    // tracking with it is the constant-rate assumption of a run without a
+    // tachometer, at the same angle density and cost
+    let rev = gearsim::GearParams::default().revolution_period();
+    let nominal_angle: Vec<f64> = t.iter().map(|t| 360.0 * t / rev).collect();
+    let nominal = gearsim::measurement::tachometer(&nominal_angle, 8, 1.0).unwrap();
     // the speed really drifts by about ±20 %
     let rate: Vec<f64> = angle.windows(2).map(|w| w[1] - w[0]).collect();
     let (lo, hi) = rate
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(l, h), &r| (l.min(r), h.max(r)));
-    let nominal = 360.0 / 13404.13;
-    assert!(lo < 0.82 * nominal && hi > 1.18 * nominal, "{lo} {hi}");
-    let mut text = String::from("acc,tach\n");
-    for (a, t) in acc.iter().zip(&tach) {
-        text.push_str(&format!("{a:.17e},{t}\n"));
+    let nominal_rate = 360.0 / 13404.13;
+    assert!(
+        lo < 0.82 * nominal_rate && hi > 1.18 * nominal_rate,
+        "{lo} {hi}"
+    );
+    let mut text = String::from("acc,tach,nominal\n");
+    for ((a, t), n) in acc.iter().zip(&tach).zip(&nominal) {
+        text.push_str(&format!("{a:.17e},{t},{n}\n"));
     }
     let rec = dir.join("drift.csv");
     std::fs::write(&rec, text).unwrap();
@@ -120,18 +132,20 @@ fn the_crack_is_located_in_gear_degrees_only_with_the_tachometer() {
     );
     assert!(seconds < 30.0, "detect --tach took {seconds:.1} s");
 
-    // the same recording at the nominal rate (what detect assumes without a
-    // tachometer): no periodic detection at the crack
+    // the same recording without the speed information (resampled as if the
+    // speed were the nominal constant one): no periodic detection at the crack
     let out2 = dir.path().join("plain");
     let (ok, _, err) = run(&[
         "detect",
         rec.to_str().unwrap(),
+        "--tach",
+        "nominal",
+        "--pulses-per-rev",
+        "8",
         "--samples-per-rev",
-        "13404.13",
+        M,
         "--max-level",
         "6",
-        "--delay",
-        "42000",
         "--no-figures",
         "--out",
         out2.to_str().unwrap(),
@@ -157,7 +171,7 @@ fn outlier_pulses_give_one_warning_and_bad_options_one_sentence() {
     let mut low_run = 0;
     let mut spot = None;
     for (i, l) in lines.iter().enumerate().skip(20_000) {
-        if l.ends_with(",0") {
+        if l.split(',').nth(1) == Some("0") {
             low_run += 1;
             if low_run == 300 {
                 spot = Some(i);
@@ -169,8 +183,9 @@ fn outlier_pulses_give_one_warning_and_bad_options_one_sentence() {
     }
     let spot = spot.expect("a low phase");
     for line in lines.iter_mut().skip(spot).take(3) {
-        let acc = line.split(',').next().unwrap().to_string();
-        *line = format!("{acc},5");
+        let mut f: Vec<&str> = line.split(',').collect();
+        f[1] = "5";
+        *line = f.join(",");
     }
     let bad = dir.path().join("blip.csv");
     std::fs::write(&bad, lines.join("\n") + "\n").unwrap();
@@ -243,7 +258,7 @@ fn speed_from_mesh_states_its_uncertainty_and_baseline_tsa_tracks() {
         "--column",
         "acc",
         "--speed-from-mesh",
-        "16",
+        "32",
         "--samples-per-rev",
         "512",
         "--max-level",
@@ -259,9 +274,10 @@ fn speed_from_mesh_states_its_uncertainty_and_baseline_tsa_tracks() {
     let se = ot["frequency_std_error"].as_f64().unwrap();
     let res = ot["frequency_resolution"].as_f64().unwrap();
     assert!((se - res / 12f64.sqrt()).abs() < 1e-15);
-    // the tracked mesh band covers the ±20 % drift around the nominal
-    // 16 / 13404 cycles per sample
-    let nominal = 16.0 / 13404.13;
+    // the strongest line of this signal is the second mesh harmonic (order
+    // 32); the tracked band covers the ±20 % drift around the nominal
+    // 32 / 13404 cycles per sample
+    let nominal = 32.0 / 13404.13;
     let (lo, hi) = (
         ot["mesh_frequency_min"].as_f64().unwrap(),
         ot["mesh_frequency_max"].as_f64().unwrap(),

@@ -547,7 +547,7 @@ mod tests {
         let f_n = r.lowpass_nyquist.expect("filtered");
         assert!((f_n - 0.5 / r.step_range.0).abs() < 1e-15);
         assert!(
-            (r.step_range.0 - 1000.0 / 40.0).abs() < 0.1,
+            (r.step_range.0 - 1000.0 / 40.0).abs() < 0.5, // the first pulse is one revolution in
             "{:?}",
             r.step_range
         );
