@@ -280,11 +280,10 @@ pub fn lowpass(x: &[f64], f_n: f64) -> Vec<f64> {
         *c *= g / n as f64;
     }
     // the DC and Nyquist bins of a real signal's spectrum are real
+    // (n = 2 x_len is even, so the last bin is the Nyquist one)
     spec[0].im = 0.0;
-    if n % 2 == 0 {
-        let last = spec.len() - 1;
-        spec[last].im = 0.0;
-    }
+    let last = spec.len() - 1;
+    spec[last].im = 0.0;
     let mut out = inv.make_output_vec();
     if inv.process(&mut spec, &mut out).is_err() {
         return x.to_vec();
