@@ -13,7 +13,7 @@
 //! and comments; calibration JSON with any leaf replaced). A target passes
 //! when nothing panics, no execution takes longer than [`SLOW`], and every
 //! error is one sentence: one line, no control characters, at most
-//! [`MAX_MESSAGE`] characters beyond the file's path.
+//! `fuzz_entry::MAX_MESSAGE` (600) characters beyond the file's path.
 //!
 //! `GEARSCOPE_FUZZ_SECONDS` (default 0.3) is each target's time budget and
 //! `GEARSCOPE_FUZZ_SEED` (default 27) the seed; `scripts/fuzz.sh` runs the
@@ -28,13 +28,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Once;
 use std::time::{Duration, Instant};
 
-use clap::Parser as _;
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
-
-/// The longest error message accepted, not counting the file's path.
-const MAX_MESSAGE: usize = 600;
 
 /// An execution slower than this counts as a crash (a hang, or an
 /// allocation sized by a damaged header); inputs are at most a few KiB.
@@ -73,25 +69,10 @@ fn install_hook() {
     });
 }
 
-/// Checks that an error message is one sentence: one line, printable, short.
+/// Checks that an error message is one sentence (the check the AFL
+/// binaries make too).
 fn one_sentence(msg: &str, path: &Path) -> Result<(), String> {
-    let rest = msg.replace(&path.display().to_string(), "");
-    if msg.trim().is_empty() {
-        return Err("an empty error message".into());
-    }
-    if let Some(c) = msg.chars().find(|c| c.is_control()) {
-        return Err(format!(
-            "the error message holds the control character {c:?}: {msg:?}"
-        ));
-    }
-    if rest.chars().count() > MAX_MESSAGE {
-        return Err(format!(
-            "an error message of {} characters: {:?}…",
-            rest.chars().count(),
-            msg.chars().take(200).collect::<String>()
-        ));
-    }
-    Ok(())
+    gearscope::io::fuzz_entry::one_sentence(msg, path)
 }
 
 /// One execution: `Err` describes a crash (a panic or a bad message).
@@ -708,122 +689,50 @@ fn wav_structured() -> BoxedStrategy<Vec<u8>> {
 
 // ---------------------------------------------------------------- targets
 
-/// The file name a target's bytes are parsed under (its extension counts).
-fn table_target(bytes: &[u8], name: &str) -> Result<(), (String, PathBuf)> {
-    let path = PathBuf::from(name);
-    let table = gearscope::io::parse_table(&path, bytes.to_vec())
-        .map_err(|e| (e.to_string(), path.clone()))?;
-    // what every command does next: choose a column
-    let sels = [None, Some("acc"), Some("1"), Some("ACC")];
-    let mut last = Ok(());
-    for s in sels {
-        let sel = s.map(|s| s.parse::<gearscope::io::ColumnSel>().unwrap());
-        match table.clone().into_signal(sel.as_ref()) {
-            Ok(sig) => {
-                let _ = sig.sample_interval();
-                let _ = sig.info();
-            }
-            Err(e) => {
-                one_sentence(&e.to_string(), &path).map_err(|w| (w, path.clone()))?;
-                last = Err((e.to_string(), path.clone()));
-            }
-        }
-    }
-    let _ = last;
-    Ok(())
+/// The shared entry point of target `name` (`gearscope::io::fuzz_entry`,
+/// which the AFL binaries of `fuzz/` call too).
+fn entry(name: &str, b: &[u8], scratch: &Path) -> Result<(), (String, PathBuf)> {
+    gearscope::io::fuzz_entry::run(name, b, scratch).map_err(|r| (r.message, r.path))
 }
 
-fn run_text(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
-    // the extension changes the decision between CSV and text
-    table_target(b, "x.csv")?;
-    table_target(b, "x.txt")
+fn run_text(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("text", b, s)
 }
 
-fn run_npy(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
-    table_target(b, "x.npy")
+fn run_npy(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("npy", b, s)
 }
 
-fn run_wav(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
-    table_target(b, "x.wav")
+fn run_wav(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("wav", b, s)
 }
 
-fn run_gzip(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
-    table_target(b, "x.csv.gz")
+fn run_gzip(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("gzip", b, s)
 }
 
-/// Writes `bytes` to `scratch/name` for the readers that take a path.
-fn scratch_file(scratch: &Path, name: &str, bytes: &[u8]) -> PathBuf {
-    let p = scratch.join(name);
-    std::fs::write(&p, bytes).unwrap();
-    p
+fn run_openfast_text(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("openfast-out", b, s)
 }
 
-fn run_openfast_text(b: &[u8], scratch: &Path) -> Result<(), (String, PathBuf)> {
-    let p = scratch_file(scratch, "torque.out", b);
-    gearsim::torque::read_torque(&p, None).map_err(|e| (e.to_string(), p.clone()))?;
-    Ok(())
+fn run_openfast_binary(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("openfast-outb", b, s)
 }
 
-fn run_openfast_binary(b: &[u8], scratch: &Path) -> Result<(), (String, PathBuf)> {
-    let p = scratch_file(scratch, "torque.outb", b);
-    gearsim::torque::read_torque(&p, None).map_err(|e| (e.to_string(), p.clone()))?;
-    Ok(())
+fn run_torque_csv(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("torque-csv", b, s)
 }
 
-fn run_torque_csv(b: &[u8], scratch: &Path) -> Result<(), (String, PathBuf)> {
-    let p = scratch_file(scratch, "torque.csv", b);
-    gearsim::torque::read_torque(&p, None).map_err(|e| (e.to_string(), p.clone()))?;
-    Ok(())
+fn run_calibration(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("calibration-json", b, s)
 }
 
-#[derive(clap::Parser)]
-struct Cli {
-    #[command(flatten)]
-    protocol: gearscope::protocol::ProtocolArgs,
+fn run_detect_summary(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("summary-json", b, s)
 }
 
-fn run_calibration(b: &[u8], scratch: &Path) -> Result<(), (String, PathBuf)> {
-    let p = scratch_file(scratch, "calibration.json", b);
-    let err = |e: anyhow::Error| (format!("{e:#}"), p.clone());
-    let cal = gearscope::commands::detect::read_calibration(&p).map_err(err)?;
-    // what detect does next with it: a verdict, and the protocol it implies
-    let _ = cal.verdict(1.0);
-    let _ = cal.threshold_at(0.05);
-    let (t, a, acc) = signal(3000);
-    let sig = gearscope::io::Signal {
-        path: PathBuf::from("s.csv"),
-        format: gearscope::io::Format::Csv,
-        values: acc,
-        name: "acc".into(),
-        index: 2,
-        columns: vec!["t".into(), "angle_deg".into(), "acc".into()],
-        t: Some(t),
-        angle_deg: Some(a),
-        sample_rate: None,
-    };
-    let args = Cli::parse_from(["x"]).protocol;
-    let protocol = args
-        .resolve(&sig, cal.configuration.as_ref())
-        .map_err(err)?;
-    let _ = gearscope::recording::windows(sig.len(), protocol.window, protocol.hop);
-    gearscope::memory::check_detect(protocol.window, &protocol.options, &protocol.engine, None)
-        .map_err(err)?;
-    Ok(())
-}
-
-fn run_detect_summary(b: &[u8], scratch: &Path) -> Result<(), (String, PathBuf)> {
-    let p = scratch_file(scratch, "summary.json", b);
-    gearscope::commands::calibrate::read_detect_summary(&p)
-        .map_err(|e| (format!("{e:#}"), p.clone()))?;
-    Ok(())
-}
-
-fn run_checkpoint(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
-    // infallible by design: unreadable lines are counted, never an error
-    let text = String::from_utf8_lossy(b);
-    let (kept, skipped) = gearscope::evaluate::read_checkpoint(&text, "fp");
-    assert!(kept.len() + skipped <= text.lines().count());
-    Ok(())
+fn run_checkpoint(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("checkpoint-jsonl", b, s)
 }
 
 // ------------------------------------------------ seeds of the other formats
@@ -1539,6 +1448,217 @@ fn parquet_structured() -> BoxedStrategy<Vec<u8>> {
         .boxed()
 }
 
+/// A dataset of [`hdf5_file`]: name, shape, element type, raw
+/// little-endian data, and an optional `MATLAB_class` string attribute.
+struct H5Dataset {
+    name: &'static str,
+    dims: Vec<u64>,
+    /// `true`: IEEE float64; `false`: signed 16-bit integers.
+    float: bool,
+    data: Vec<u8>,
+    matlab_class: Option<&'static str>,
+}
+
+/// An HDF5 message of a version 1 object header: type, size (padded to 8),
+/// flags, 3 reserved bytes, then the data padded to 8 bytes.
+fn h5_message(out: &mut Vec<u8>, kind: u16, data: &[u8]) {
+    let padded = data.len().div_ceil(8) * 8;
+    out.extend_from_slice(&kind.to_le_bytes());
+    out.extend_from_slice(&(padded as u16).to_le_bytes());
+    out.extend_from_slice(&[0, 0, 0, 0]);
+    out.extend_from_slice(data);
+    out.resize(out.len() + padded - data.len(), 0);
+}
+
+/// A version 1 object header: version 1, reserved, message count,
+/// reference count 1, size of the messages, 4 bytes of alignment padding.
+fn h5_object_header(count: usize, messages: &[u8]) -> Vec<u8> {
+    let mut h = vec![1u8, 0];
+    h.extend_from_slice(&(count as u16).to_le_bytes());
+    h.extend_from_slice(&1u32.to_le_bytes());
+    h.extend_from_slice(&(messages.len() as u32).to_le_bytes());
+    h.extend_from_slice(&0u32.to_le_bytes());
+    h.extend_from_slice(messages);
+    h
+}
+
+/// A dataspace message (version 1): rank, no maximum dimensions, the sizes.
+fn h5_dataspace(dims: &[u64]) -> Vec<u8> {
+    let mut d = vec![1u8, dims.len() as u8, 0, 0, 0, 0, 0, 0];
+    for &n in dims {
+        d.extend_from_slice(&n.to_le_bytes());
+    }
+    d
+}
+
+/// The smallest valid HDF5 file that holds `datasets`, written by hand (no
+/// Rust crate writes HDF5 without libhdf5), as h5py's `libver='earliest'`
+/// would lay it out but without a symbol-table B-tree: offsets and lengths
+/// of 8 bytes, little-endian.
+///
+/// 1. at 0, the **superblock, version 0** (96 bytes): signature; versions 0;
+///    offset and length sizes 8; group K values 4 and 16; no flags; base
+///    address 0, no free-space or driver block (all ones), the end-of-file
+///    address; the root group's symbol-table entry (no name, the root object
+///    header's address, cache type 0: no cached B-tree, so the root is read
+///    from its object header).
+/// 2. at 96, the **root group's object header** (version 1) with one *link*
+///    message (type 6, version 1, a hard link: name, address) per dataset,
+///    the "new-style" compact group HDF5 1.8 writes.
+/// 3. per dataset, an **object header** with a *dataspace* message (type 1,
+///    version 1), a *datatype* message (type 3: IEEE float64, or a signed
+///    16-bit fixed-point), a *data layout* message (type 8, version 3,
+///    contiguous: address and size of the data), and optionally an
+///    *attribute* message (type 12, version 1: `MATLAB_class`, a scalar
+///    null-terminated ASCII string).
+/// 4. the datasets' raw data, contiguous, one after the other.
+fn hdf5_file(datasets: &[H5Dataset]) -> Vec<u8> {
+    const SUPERBLOCK: usize = 96;
+    // the datasets' object headers, with the data addresses filled in later
+    let datatype = |float: bool| -> Vec<u8> {
+        if float {
+            // class 1, version 1; mantissa normalised (bits 4-5 = 2), sign bit 63
+            let mut d = (0x11u32 | (0x3f20 << 8)).to_le_bytes().to_vec();
+            d.extend_from_slice(&8u32.to_le_bytes());
+            d.extend_from_slice(&0u16.to_le_bytes()); // bit offset
+            d.extend_from_slice(&64u16.to_le_bytes()); // precision
+            d.extend_from_slice(&[52, 11, 0, 52]); // exponent, mantissa location and size
+            d.extend_from_slice(&1023u32.to_le_bytes()); // exponent bias
+            d
+        } else {
+            // class 0, version 1, signed (bit 3)
+            let mut d = (0x10u32 | (0x08 << 8)).to_le_bytes().to_vec();
+            d.extend_from_slice(&2u32.to_le_bytes());
+            d.extend_from_slice(&0u16.to_le_bytes());
+            d.extend_from_slice(&16u16.to_le_bytes());
+            d
+        }
+    };
+    let header_of = |ds: &H5Dataset, data_address: u64| -> Vec<u8> {
+        let mut m = Vec::new();
+        h5_message(&mut m, 1, &h5_dataspace(&ds.dims));
+        h5_message(&mut m, 3, &datatype(ds.float));
+        let mut layout = vec![3u8, 1];
+        layout.extend_from_slice(&data_address.to_le_bytes());
+        layout.extend_from_slice(&(ds.data.len() as u64).to_le_bytes());
+        h5_message(&mut m, 8, &layout);
+        let mut count = 3;
+        if let Some(class) = ds.matlab_class {
+            let name = b"MATLAB_class\0";
+            let mut a = vec![1u8, 0];
+            a.extend_from_slice(&(name.len() as u16).to_le_bytes());
+            a.extend_from_slice(&8u16.to_le_bytes()); // datatype size
+            a.extend_from_slice(&8u16.to_le_bytes()); // dataspace size
+            a.extend_from_slice(name);
+            a.resize(8 + name.len().div_ceil(8) * 8, 0);
+            // a string (class 3, version 1), null-terminated ASCII
+            a.extend_from_slice(&0x13u32.to_le_bytes());
+            a.extend_from_slice(&(class.len() as u32).to_le_bytes());
+            a.extend_from_slice(&h5_dataspace(&[])); // scalar
+            a.extend_from_slice(class.as_bytes());
+            h5_message(&mut m, 12, &a);
+            count += 1;
+        }
+        h5_object_header(count, &m)
+    };
+    // the root group: one link per dataset, to addresses known once the
+    // root header's own size is (it does not depend on the addresses)
+    let root_with = |addresses: &[u64]| -> Vec<u8> {
+        let mut m = Vec::new();
+        for (ds, &a) in datasets.iter().zip(addresses) {
+            let mut l = vec![1u8, 0, ds.name.len() as u8];
+            l.extend_from_slice(ds.name.as_bytes());
+            l.extend_from_slice(&a.to_le_bytes());
+            h5_message(&mut m, 6, &l);
+        }
+        h5_object_header(datasets.len(), &m)
+    };
+    let root_len = root_with(&vec![0; datasets.len()]).len();
+    let headers_len: Vec<usize> = datasets.iter().map(|d| header_of(d, 0).len()).collect();
+    let mut at = (SUPERBLOCK + root_len) as u64;
+    let mut header_at = Vec::new();
+    for l in &headers_len {
+        header_at.push(at);
+        at += *l as u64;
+    }
+    let mut data_at = Vec::new();
+    for d in datasets {
+        data_at.push(at);
+        at += d.data.len() as u64;
+    }
+    let eof = at;
+    let mut f = b"\x89HDF\r\n\x1a\n".to_vec();
+    f.extend_from_slice(&[0, 0, 0, 0, 0, 8, 8, 0]);
+    f.extend_from_slice(&4u16.to_le_bytes());
+    f.extend_from_slice(&16u16.to_le_bytes());
+    f.extend_from_slice(&0u32.to_le_bytes());
+    for a in [0u64, u64::MAX, eof, u64::MAX] {
+        f.extend_from_slice(&a.to_le_bytes());
+    }
+    f.extend_from_slice(&0u64.to_le_bytes()); // link name offset
+    f.extend_from_slice(&(SUPERBLOCK as u64).to_le_bytes()); // root object header
+    f.extend_from_slice(&[0u8; 24]); // cache type 0, reserved, scratch pad
+    assert_eq!(f.len(), SUPERBLOCK);
+    f.extend(root_with(&header_at));
+    for (d, &a) in datasets.iter().zip(&data_at) {
+        f.extend(header_of(d, a));
+    }
+    for d in datasets {
+        f.extend_from_slice(&d.data);
+    }
+    assert_eq!(f.len() as u64, eof);
+    f
+}
+
+/// HDF5 seeds: a float64 vector `acc`; a 2 x 24 matrix `x` (MATLAB's
+/// layout of a 24 x 2 variable) with `MATLAB_class` "double" and a scalar
+/// `fs`; an int16 vector; the first behind MATLAB v7.3's 512-byte user block.
+fn hdf5_seeds() -> Vec<Vec<u8>> {
+    let (t, _, acc) = signal(24);
+    let f64s = |x: &[f64]| -> Vec<u8> { x.iter().flat_map(|v| v.to_le_bytes()).collect() };
+    let vector = hdf5_file(&[H5Dataset {
+        name: "acc",
+        dims: vec![24],
+        float: true,
+        data: f64s(&acc),
+        matlab_class: None,
+    }]);
+    let both: Vec<f64> = t.iter().chain(&acc).copied().collect();
+    let matrix = hdf5_file(&[
+        H5Dataset {
+            name: "x",
+            dims: vec![2, 24],
+            float: true,
+            data: f64s(&both),
+            matlab_class: Some("double"),
+        },
+        H5Dataset {
+            name: "fs",
+            dims: vec![1, 1],
+            float: true,
+            data: f64s(&[2.0]),
+            matlab_class: Some("double"),
+        },
+    ]);
+    let ints = hdf5_file(&[H5Dataset {
+        name: "acc16",
+        dims: vec![24],
+        float: false,
+        data: acc
+            .iter()
+            .flat_map(|v| ((v * 1000.0) as i16).to_le_bytes())
+            .collect(),
+        matlab_class: Some("int16"),
+    }]);
+    let mut mat73 = b"MATLAB 7.3 MAT-file, written by the gearscope fuzz tests".to_vec();
+    mat73.resize(512, 0);
+    // a user block shifts every address: the base address stays 0 in
+    // h5py's files, so the reader must find the superblock at 512 and
+    // take addresses relative to it
+    mat73.extend_from_slice(&vector);
+    vec![vector, matrix, ints, mat73]
+}
+
 /// The HDF5 signature, then a superblock (version 0 to 3) with arbitrary
 /// sizes and addresses, then arbitrary bytes; `user_block` puts it at 512
 /// as MATLAB v7.3 does.
@@ -1623,33 +1743,24 @@ fn phm09_seeds() -> Vec<Vec<u8>> {
     ]
 }
 
-fn run_mat(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
-    table_target(b, "x.mat")
+fn run_mat(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("mat", b, s)
 }
 
-fn run_hdf5(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
-    // a v7.3 `.mat` and a plain `.h5` take the same reader
-    table_target(b, "x.h5")
+fn run_hdf5(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("hdf5", b, s)
 }
 
-fn run_tdms(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
-    table_target(b, "x.tdms")
+fn run_tdms(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("tdms", b, s)
 }
 
-fn run_parquet(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
-    table_target(b, "x.parquet")
+fn run_parquet(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("parquet", b, s)
 }
 
-/// `--layout phm09`: the table, the layout's names, then `--column acc2`.
-fn run_phm09(b: &[u8], _: &Path) -> Result<(), (String, PathBuf)> {
-    let path = PathBuf::from("Spur 1 30hz High 1.txt");
-    let err = |e: gearscope::io::IoError| (e.to_string(), path.clone());
-    let table = gearscope::io::parse_table(&path, b.to_vec()).map_err(err)?;
-    let table = gearscope::io::apply_phm09_layout(table).map_err(err)?;
-    let sel = "acc2".parse::<gearscope::io::ColumnSel>().unwrap();
-    let sig = table.into_signal(Some(&sel)).map_err(err)?;
-    let _ = sig.info();
-    Ok(())
+fn run_phm09(b: &[u8], s: &Path) -> Result<(), (String, PathBuf)> {
+    entry("phm09", b, s)
 }
 
 // ---------------------------------------------------------------- the tests
@@ -1825,13 +1936,11 @@ fn fuzz_hdf5() {
         name: "hdf5",
         run: run_hdf5,
         inputs: || {
-            // no valid HDF5 file is written in Rust yet: the seeds are
-            // generated superblocks
+            // the hand-made valid files, and a few generated superblocks
             let mut runner = TestRunner::deterministic();
             let s = hdf5_structured();
-            let seeds = (0..16)
-                .map(|_| s.new_tree(&mut runner).unwrap().current())
-                .collect();
+            let mut seeds = hdf5_seeds();
+            seeds.extend((0..4).map(|_| s.new_tree(&mut runner).unwrap().current()));
             inputs(seeds, HDF5_TOKENS, hdf5_structured())
         },
     });
@@ -1864,6 +1973,109 @@ fn fuzz_phm09() {
     });
 }
 
+/// The seed files of target `name` (the ones its `fuzz_*` test mutates)
+/// and a few inputs of its structure generator, for the AFL++ corpus.
+fn corpus(name: &str) -> Vec<Vec<u8>> {
+    let (text, bin, csv) = torque_seeds();
+    let cal = calibration_seed();
+    let summary = detect_summary_seed();
+    let line = serde_json::json!({"fingerprint": "fp", "outcome": {"seed": 1}});
+    let (mut seeds, structured): (Vec<Vec<u8>>, Option<BoxedStrategy<Vec<u8>>>) = match name {
+        "text" => (table_seeds(), Some(text_structured())),
+        "npy" => (table_seeds(), Some(npy_structured())),
+        "wav" => (table_seeds(), Some(wav_structured())),
+        "gzip" => (table_seeds().iter().map(|s| gzip(s)).collect(), None),
+        "openfast-out" => (text, None),
+        "openfast-outb" => (bin, None),
+        "torque-csv" => (csv, None),
+        "calibration-json" => (
+            vec![
+                serde_json::to_vec_pretty(&cal).unwrap(),
+                serde_json::to_vec(&cal).unwrap(),
+            ],
+            Some(json_structured(cal)),
+        ),
+        "summary-json" => (
+            vec![serde_json::to_vec_pretty(&summary).unwrap()],
+            Some(json_structured(summary)),
+        ),
+        "checkpoint-jsonl" => {
+            let mut two = serde_json::to_vec(&line).unwrap();
+            two.push(b'\n');
+            two.extend(serde_json::to_vec(&line).unwrap());
+            (vec![two], None)
+        }
+        "mat" => (mat_seeds(), Some(mat_structured())),
+        "hdf5" => (hdf5_seeds(), Some(hdf5_structured())),
+        "tdms" => (tdms_seeds(), Some(tdms_structured())),
+        "parquet" => (parquet_seeds(), Some(parquet_structured())),
+        "phm09" => (phm09_seeds(), None),
+        other => panic!("no fuzz target {other}"),
+    };
+    if let Some(st) = structured {
+        let mut runner = TestRunner::deterministic();
+        seeds.extend((0..4).map(|_| st.new_tree(&mut runner).unwrap().current()));
+    }
+    seeds
+}
+
+/// The AFL++ seed corpus (`scripts/fuzz_afl.sh`): every target's seeds run
+/// through the shared entry point without a crash, a defect or a slow
+/// execution, and the valid files among them are accepted. With
+/// `GEARSCOPE_AFL_SEEDS=DIR` they are written to `DIR/TARGET/`.
+#[test]
+fn afl_seed_corpus_runs_clean() {
+    install_hook();
+    let scratch = tempfile::tempdir().unwrap();
+    let dir = std::env::var_os("GEARSCOPE_AFL_SEEDS").map(PathBuf::from);
+    for &name in gearscope::io::fuzz_entry::TARGETS {
+        let seeds = corpus(name);
+        assert!(!seeds.is_empty(), "{name}");
+        let target = Target {
+            name,
+            run: |_, _| Ok(()),
+            inputs: || unreachable!(),
+        };
+        let mut accepted = 0;
+        for (i, s) in seeds.iter().enumerate() {
+            let t = Target {
+                run: match name {
+                    "text" => run_text,
+                    "npy" => run_npy,
+                    "wav" => run_wav,
+                    "gzip" => run_gzip,
+                    "openfast-out" => run_openfast_text,
+                    "openfast-outb" => run_openfast_binary,
+                    "torque-csv" => run_torque_csv,
+                    "calibration-json" => run_calibration,
+                    "summary-json" => run_detect_summary,
+                    "checkpoint-jsonl" => run_checkpoint,
+                    "mat" => run_mat,
+                    "hdf5" => run_hdf5,
+                    "tdms" => run_tdms,
+                    "parquet" => run_parquet,
+                    _ => run_phm09,
+                },
+                ..target
+            };
+            if let Err(why) = execute(&t, s, scratch.path()) {
+                panic!("{name} seed {i}: {why}");
+            }
+            if (t.run)(s, scratch.path()).is_ok() {
+                accepted += 1;
+            }
+            if let Some(d) = &dir {
+                let d = d.join(name);
+                std::fs::create_dir_all(&d).unwrap();
+                std::fs::write(d.join(format!("seed-{i:02}.bin")), s).unwrap();
+            }
+        }
+        // at least one valid file per target (the wrong layouts of phm09
+        // and the other formats' files among the table seeds are rejected)
+        assert!(accepted >= 1, "{name}: no seed is accepted");
+    }
+}
+
 /// The new formats' seeds are valid files: each reads as its format.
 #[test]
 fn the_new_formats_seeds_are_read() {
@@ -1873,6 +2085,7 @@ fn the_new_formats_seeds_are_read() {
         (run_tdms, tdms_seeds()),
         (run_parquet, parquet_seeds()),
         (run_phm09, phm09_seeds()[..3].to_vec()),
+        (run_hdf5, hdf5_seeds()),
     ] {
         for (i, s) in seeds.iter().enumerate() {
             run(s, scratch.path()).unwrap_or_else(|e| panic!("seed {i}: {}", e.0));
@@ -1883,6 +2096,27 @@ fn the_new_formats_seeds_are_read() {
     assert_eq!(t.sample_rate, Some(2.0));
     let t = gearscope::io::parse_table(Path::new("x.mat"), mat_seeds()[3].clone()).unwrap();
     assert_eq!(t.len(), 24);
+    // the hand-made HDF5 files read as what they hold
+    let (t, _, acc) = signal(24);
+    let h5 = hdf5_seeds();
+    for i in [0, 3] {
+        let sig = gearscope::io::parse_table(Path::new("x.h5"), h5[i].clone())
+            .unwrap()
+            .into_signal(None)
+            .unwrap();
+        assert_eq!(sig.values, acc, "seed {i}");
+    }
+    let m = gearscope::io::parse_table(Path::new("x.mat"), h5[1].clone()).unwrap();
+    assert_eq!(m.sample_rate, Some(2.0));
+    let sel = "x/1".parse::<gearscope::io::ColumnSel>().unwrap();
+    assert_eq!(m.clone().into_signal(Some(&sel)).unwrap().values, acc);
+    let sel = "x/0".parse::<gearscope::io::ColumnSel>().unwrap();
+    assert_eq!(m.into_signal(Some(&sel)).unwrap().values, t);
+    let sig = gearscope::io::parse_table(Path::new("x.h5"), h5[2].clone())
+        .unwrap()
+        .into_signal(None)
+        .unwrap();
+    assert_eq!(sig.values[1], f64::from((acc[1] * 1000.0) as i16));
 }
 
 /// The harness finds what it must: a target that panics on a byte the

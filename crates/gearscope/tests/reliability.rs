@@ -10,7 +10,10 @@
 //!   completes.
 //! - Determinism: the same `detect` twice gives byte-identical arrays and
 //!   figures; `RAYON_NUM_THREADS=1` and `2` give residuals within `1e-12`
-//!   (relative L2) of each other.
+//!   (relative L2) of each other. Likewise `evaluate` on a tiny grid
+//!   (indices, calibration, ROC figures; damage indices within `1e-12`) and
+//!   `calibrate` on three small recordings (the calibration file; healthy
+//!   indices and threshold within `1e-12`).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -477,6 +480,217 @@ fn detect_is_reproducible_and_nearly_independent_of_the_thread_count() {
     assert!(norm > 1e-3, "the residual is {norm}: nothing to compare");
     assert!(diff <= 1e-12 * norm, "relative L2 {:e}", diff / norm);
     eprintln!("RAYON_NUM_THREADS 1 vs 2: relative L2 {:e}", diff / norm);
+}
+
+/// Relative L2 distance of `b` from `a` (`a` must not be zero).
+fn relative_l2(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let norm: f64 = a.iter().map(|v| v * v).sum::<f64>().sqrt();
+    assert!(norm > 0.0, "nothing to compare: all zero");
+    let diff: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt();
+    diff / norm
+}
+
+/// `value` with every key named in `drop` removed, at any depth.
+fn without(mut value: serde_json::Value, drop: &[&str]) -> serde_json::Value {
+    fn strip(v: &mut serde_json::Value, drop: &[&str]) {
+        match v {
+            serde_json::Value::Object(m) => {
+                m.retain(|k, _| !drop.contains(&k.as_str()));
+                m.values_mut().for_each(|c| strip(c, drop));
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(|c| strip(c, drop)),
+            _ => {}
+        }
+    }
+    strip(&mut value, drop);
+    value
+}
+
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// `evaluate` on a tiny grid (one excitation and wind, one calibration, one
+/// healthy and one cracked recording, every 8th sample): the same thread
+/// count twice gives byte-identical indices, calibration and ROC figures
+/// and the same outcomes (bar their run times); one worker thread against
+/// two gives damage indices within `1e-12` relative L2.
+#[test]
+fn evaluate_is_reproducible_and_nearly_independent_of_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let run_with = |threads: &str, name: &str| {
+        let out = dir.path().join(name);
+        let o = gearscope()
+            .args([
+                "evaluate",
+                "--seeds",
+                "1",
+                "--calibration-seeds",
+                "2",
+                "--far",
+                "0.5",
+                "--excitations",
+                "1",
+                "--winds",
+                "13",
+                "--severities",
+                "0.13",
+                "--decimate",
+                "8",
+                "--methods",
+                "mrdmd",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let a = run_with("2", "a");
+    let b = run_with("2", "b");
+    let one = run_with("1", "one");
+    // the run times: the only fields allowed to differ
+    let timing = ["seconds", "cpu_seconds", "peak_rss_bytes"];
+    // indices.csv without its last three columns (the run times)
+    let indices = |out: &Path| -> Vec<String> {
+        std::fs::read_to_string(out.join("indices.csv"))
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                assert_eq!(f.len(), 12, "{l}");
+                f[..9].join(",")
+            })
+            .collect()
+    };
+    assert_eq!(indices(&a), indices(&b));
+    assert_eq!(indices(&a).len(), 1 + 4);
+    for f in ["calibration-mrdmd.json", "roc-w13.png", "roc-w13.svg"] {
+        assert!(
+            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
+            "{f} differs between two runs with 2 threads"
+        );
+    }
+    assert_eq!(
+        without(read_json(&a.join("outcomes.json")), &timing),
+        without(read_json(&b.join("outcomes.json")), &timing)
+    );
+    // one thread against two
+    let damage = |out: &Path| -> Vec<f64> {
+        indices(out)[1..]
+            .iter()
+            .map(|l| l.split(',').nth(6).unwrap().parse::<f64>().unwrap())
+            .collect()
+    };
+    let (d2, d1) = (damage(&a), damage(&one));
+    assert!(d2.iter().all(|v| v.is_finite() && *v > 0.0), "{d2:?}");
+    let rel = relative_l2(&d2, &d1);
+    assert!(rel <= 1e-12, "damage indices, relative L2 {rel:e}");
+    let threshold = |out: &Path| {
+        read_json(&out.join("calibration-mrdmd.json"))["threshold"]
+            .as_f64()
+            .unwrap()
+    };
+    let rel_t = relative_l2(&[threshold(&a)], &[threshold(&one)]);
+    assert!(rel_t <= 1e-12, "threshold, relative {rel_t:e}");
+    eprintln!("evaluate, RAYON_NUM_THREADS 1 vs 2: damage indices relative L2 {rel:e}, threshold {rel_t:e}");
+}
+
+/// A healthy-like recording of two tones and noise (one `acc` column).
+fn write_healthy(dir: &Path, name: &str, n: usize, seed: u64) -> PathBuf {
+    let mut state = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+    let mut text = String::from("acc\n");
+    for k in 0..n {
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        let u = (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64;
+        let t = k as f64;
+        let v = (2.0 * std::f64::consts::PI * t / 37.0).sin()
+            + 0.4 * (2.0 * std::f64::consts::PI * t / 11.3).sin()
+            + 0.3 * (u - 0.5);
+        text.push_str(&format!("{v:.17e}\n"));
+    }
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// `calibrate` on three small healthy recordings (12 windows): with
+/// `RAYON_NUM_THREADS=2` and `--jobs 2` twice, byte-identical calibration
+/// files; against `RAYON_NUM_THREADS=1` and `--jobs 1`, healthy indices and
+/// threshold within `1e-12` relative L2.
+#[test]
+fn calibrate_is_reproducible_and_nearly_independent_of_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let files: Vec<PathBuf> = (0..3)
+        .map(|i| write_healthy(dir.path(), &format!("h{i}.csv"), 2000, i + 1))
+        .collect();
+    let run_with = |threads: &str, jobs: &str, name: &str| {
+        let out = dir.path().join(name);
+        let o = gearscope()
+            .arg("calibrate")
+            .args(&files)
+            .args([
+                "--window",
+                "500",
+                "--delay",
+                "300",
+                "--max-level",
+                "4",
+                "--samples-per-rev",
+                "120",
+                "--far",
+                "0.2",
+                "--jobs",
+                jobs,
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let a = run_with("2", "2", "a.json");
+    let b = run_with("2", "2", "b.json");
+    let one = run_with("1", "1", "one.json");
+    assert!(
+        std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(),
+        "two calibrations with 2 threads differ"
+    );
+    let (ca, c1) = (read_json(&a), read_json(&one));
+    assert_eq!(ca["n_healthy"], 12);
+    let indices = |c: &serde_json::Value| -> Vec<f64> {
+        c["healthy_indices"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    let rel = relative_l2(&indices(&ca), &indices(&c1));
+    assert!(rel <= 1e-12, "healthy indices, relative L2 {rel:e}");
+    let rel_t = relative_l2(
+        &[ca["threshold"].as_f64().unwrap()],
+        &[c1["threshold"].as_f64().unwrap()],
+    );
+    assert!(rel_t <= 1e-12, "threshold, relative {rel_t:e}");
+    // everything else is the same
+    assert_eq!(
+        without(ca, &["healthy_indices", "threshold", "damage_index"]),
+        without(c1, &["healthy_indices", "threshold", "damage_index"])
+    );
+    eprintln!("calibrate, RAYON_NUM_THREADS 1 vs 2: healthy indices relative L2 {rel:e}, threshold {rel_t:e}");
 }
 
 /// An I/O error was printed twice (`{:#}` showed the wrapper, which already

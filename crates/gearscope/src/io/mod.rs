@@ -85,6 +85,7 @@
 
 pub mod atomic;
 mod columns;
+pub mod fuzz_entry;
 mod gzip;
 mod hdf5;
 mod mat;

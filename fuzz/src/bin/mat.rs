@@ -1,0 +1,4 @@
+//! AFL++ binary of the `mat` fuzz target (`gearscope::io::fuzz_entry`).
+fn main() {
+    gearscope_fuzz::fuzz_target("mat");
+}

@@ -1,0 +1,4 @@
+//! AFL++ binary of the `text` fuzz target (`gearscope::io::fuzz_entry`).
+fn main() {
+    gearscope_fuzz::fuzz_target("text");
+}

@@ -1,0 +1,4 @@
+//! AFL++ binary of the `torque-csv` fuzz target (`gearscope::io::fuzz_entry`).
+fn main() {
+    gearscope_fuzz::fuzz_target("torque-csv");
+}

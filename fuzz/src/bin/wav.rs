@@ -1,0 +1,4 @@
+//! AFL++ binary of the `wav` fuzz target (`gearscope::io::fuzz_entry`).
+fn main() {
+    gearscope_fuzz::fuzz_target("wav");
+}
