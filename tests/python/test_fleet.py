@@ -56,11 +56,11 @@ def _cli(bin_, *args, check=True):
     return proc
 
 
-def _every_4th(bin_, tmp, name, seed, crack):
-    """A 13 m/s simulator recording taken every 4th sample (10051 samples,
-    the configuration the built-in calibration matches)."""
+def _every_4th(bin_, tmp, name, seed, crack, wind="13"):
+    """A simulator recording taken every 4th sample (10051 samples, the
+    configuration the built-in calibration matches)."""
     full = tmp / f"{name}.full.csv"
-    _cli(bin_, "simulate", "--wind", "13", "--seed", seed, *(["--crack"] if crack else []),
+    _cli(bin_, "simulate", "--wind", wind, "--seed", seed, *(["--crack"] if crack else []),
          "--out", full)
     lines = full.read_text().splitlines()
     full.unlink()
@@ -74,7 +74,10 @@ def data(gearscope_bin, tmp_path_factory):
     d.mkdir()
     healthy = _every_4th(gearscope_bin, tmp, "healthy", "4242", False)
     (d / "healthy.csv").write_text("\n".join(healthy) + "\n")
-    cracked = _every_4th(gearscope_bin, tmp, "cracked", "4243", True)
+    # recordings whose verdicts are far from the built-in threshold (186.3):
+    # 13 m/s healthy (index 66.6) and 5 m/s cracked (index 1232, located at
+    # 70.2 degrees), so the expected verdicts are unambiguous
+    cracked = _every_4th(gearscope_bin, tmp, "cracked", "4243", True, wind="5")
     (d / "cracked.csv").write_text("\n".join(cracked) + "\n")
     corrupt = list(healthy)
     cells = corrupt[1500].split(",")
@@ -136,9 +139,9 @@ def test_fleet_rows_are_the_cli_rows(data, client, gearscope_bin, tmp_path):
         assert r["threshold"] is not None
         s = json.loads((out / r["output_dir"] / "summary.json").read_text())
         assert r["damage_index"] == s["damage_index"] and r["verdict"] == s["verdict"]
-    # which calibrated verdict is the detector's business (the CLI table below
-    # must agree); at this decimation the cracked index is the larger
+    # the expected verdicts (the CLI table below must agree)
     assert rows["healthy.csv"]["verdict"] == "healthy"
+    assert rows["cracked.csv"]["verdict"] == "damaged", rows["cracked.csv"]["verdict_reason"]
     assert rows["cracked.csv"]["damage_index"] > rows["healthy.csv"]["damage_index"]
 
     # the same batch by the CLI: the same table, row for row
