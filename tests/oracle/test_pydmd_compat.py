@@ -153,18 +153,150 @@ def test_dmd_options_match_pydmd(data, kwargs):
         np.testing.assert_allclose(ours.eigs, ref.eigs, atol=TOL)
 
 
-# Real data: PyDMD multiplies Ã_f (in the basis of X's SVD) by Ã_b⁻¹ (in the
-# basis of Y's SVD); the product depends on the signs LAPACK gives the two
-# sets of singular vectors, and faer's differ: eigenvalues then disagree by
-# 7e-3 on these data. Known limitation, documented in docs/python.md.
-@pytest.mark.parametrize("data", ["complex"])
+def noisy_field(complex_=False, m=40, n=120, seed=11):
+    """Random spatial shapes times damped sinusoids, plus white noise at 1%:
+    noisy, non-synthetic-looking data whose singular values have no clear gap
+    after the signal (the case where the forward and backward SVD bases
+    differ most)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n)
+    rows = []
+    for k, (f, g) in enumerate([(0.031, 0.002), (0.11, 0.006), (0.23, 0.0), (0.41, 0.011)]):
+        shape = rng.standard_normal(m)
+        rows.append(np.outer(shape, np.exp(-g * t) * np.cos(2 * np.pi * f * t + k)))
+        if complex_:
+            rows.append(1j * np.outer(rng.standard_normal(m), np.exp(-g * t) * np.sin(2 * np.pi * f * t)))
+    X = sum(rows) + 0.3 * rng.standard_normal((m, n))
+    X += 0.01 * np.abs(X).max() * rng.standard_normal((m, n))
+    if complex_:
+        X = X + 0.01j * np.abs(X).max() * rng.standard_normal((m, n))
+    return X
+
+
+def compare_phase_free(ours, ref, tol=TOL):
+    """Eigenvalues (as sets), |amplitudes| (paired with them), the
+    reconstruction and the shapes: the quantities that do not depend on the
+    phases of singular vectors or eigenvectors."""
+    e_o, e_r = np.atleast_1d(ours.eigs), np.atleast_1d(ref.eigs)
+    assert ours.modes.shape == ref.modes.shape
+    assert ours.dynamics.shape == ref.dynamics.shape
+    scale_b = np.abs(ref.amplitudes).max()
+    for i, j in match(e_o, e_r):
+        assert abs(e_o[i] - e_r[j]) < tol, (e_o[i], e_r[j])
+        assert abs(abs(ours.amplitudes[i]) - abs(ref.amplitudes[j])) <= tol * scale_b
+    assert rel_l2(ours.reconstructed_data, ref.reconstructed_data) < tol
+
+
+# PyDMD multiplies Ã_f (in the basis of X's SVD) by Ã_b⁻¹ (in the basis of
+# Y's own SVD); the product depends on the signs LAPACK gives the two sets of
+# singular vectors, so gearscope's FbDMD takes numpy's SVDs of X and Y. With
+# faer's SVDs the eigenvalues differed by 7e-3 on the real Hankel data.
+@pytest.mark.parametrize("data", ["real", "chirp", "complex", "noisy", "noisy complex"])
+@pytest.mark.parametrize("svd_rank", [0, 0.9, 8, 12])
 @pytest.mark.parametrize("exact", [False, True])
-def test_fbdmd_matches_pydmd(data, exact):
-    X = DATA[data]()
-    ref = pydmd.FbDMD(svd_rank=8, exact=exact).fit(X)
-    ours = gearscope.FbDMD(svd_rank=8, exact=exact).fit(X)
-    # the square root adds the conditioning of Ã_b's inverse: 1e-7
-    compare_dmd(ours, ref, tol=1e-7)
+def test_fbdmd_matches_pydmd(data, svd_rank, exact):
+    X = noisy_field("complex" in data) if data.startswith("noisy") else DATA[data]()
+    ref = pydmd.FbDMD(svd_rank=svd_rank, exact=exact).fit(X)
+    ours = gearscope.FbDMD(svd_rank=svd_rank, exact=exact).fit(X)
+    compare_phase_free(ours, ref)
+    assert ours.operator.as_numpy_array.dtype == ref.operator.as_numpy_array.dtype
+
+
+@pytest.mark.parametrize("kwargs", [dict(tlsq_rank=10), dict(opt=True, exact=True), dict(sorted_eigs="abs")], ids=str)
+def test_fbdmd_options_match_pydmd(kwargs):
+    X = noisy_field()
+    ref = pydmd.FbDMD(svd_rank=8, **kwargs).fit(X)
+    ours = gearscope.FbDMD(svd_rank=8, **kwargs).fit(X)
+    compare_phase_free(ours, ref)
+
+
+def test_mrdmd_of_fbdmd_matches_pydmd():
+    X = noisy_field(n=256)
+    ref = pydmd.MrDMD(pydmd.FbDMD(svd_rank=6), max_level=2, max_cycles=2).fit(X)
+    ours = gearscope.MrDMD(gearscope.FbDMD(svd_rank=6), max_level=2, max_cycles=2).fit(X)
+    for level in range(3):
+        for leaf in range(2**level):
+            compare_phase_free(ours.dmd_tree[level, leaf], ref.dmd_tree[level, leaf])
+    assert rel_l2(ours.reconstructed_data, ref.reconstructed_data) < TOL
+
+
+# ------------------------------------------------------------ rank-deficient
+
+
+def rank_deficient_cases():
+    """Snapshot matrices of exact low rank, each an exact linear dynamical
+    system (so that PyDMD's reconstruction reproduces the data and can be
+    compared): rank 3 in 40 x 10; 6 rows of rank 3 with 4 rows repeated
+    (one scaled); a period-20 signal of rank 4 whose 20 columns are repeated."""
+    rng = np.random.default_rng(5)
+    t = np.arange(10)
+    lam = 0.9 * np.exp(0.5j)
+    rank3 = rng.standard_normal((40, 3)) @ np.array([0.95**t, (lam**t).real, (lam**t).imag])
+    t = np.arange(30)
+    base = rng.standard_normal((6, 3)) @ np.array([0.97**t, (lam**t).real, (lam**t).imag])
+    duprows = np.vstack([base, base[:3], 2 * base[1:2]])
+    t = np.arange(20)
+    period = rng.standard_normal((15, 4)) @ np.array(
+        [np.cos(2 * np.pi * t / 20), np.sin(2 * np.pi * t / 20), np.cos(6 * np.pi * t / 20), np.sin(6 * np.pi * t / 20)]
+    )
+    dupcols = np.hstack([period, period])
+    return {"rank3": (rank3, 3), "duprows": (duprows, 3), "dupcols": (dupcols, 4)}
+
+
+RD = rank_deficient_cases()
+
+
+@pytest.mark.parametrize("case", list(RD))
+@pytest.mark.parametrize("svd_rank", [0, -1, 7, 0.99, 0.999999])
+@pytest.mark.parametrize("exact", [False, True])
+def test_rank_deficient_data_keep_pydmds_mode_count(case, svd_rank, exact):
+    """Same number of modes as PyDMD (the rank rule counts the rounding-level
+    singular values as PyDMD does); the modes beyond the numerical rank are
+    noise in PyDMD (a quotient of two rounding errors) and eigenvalue 0 in
+    gearscope, so only the eigenvalues of the signal are compared, then the
+    shapes and the reconstruction. The optimal hard threshold is the
+    exception: its median is a rounding-level value there (more than half of
+    the singular values are), PyDMD's count then depends on LAPACK's rounding
+    and gearscope keeps the numerical rank (docs/python.md)."""
+    X, true_rank = RD[case]
+    ref = pydmd.DMD(svd_rank=svd_rank, exact=exact).fit(X)
+    ours = gearscope.DMD(svd_rank=svd_rank, exact=exact).fit(X)
+    e_o, e_r = np.atleast_1d(ours.eigs), np.atleast_1d(ref.eigs)
+    if svd_rank == 0:
+        assert len(e_o) == true_rank <= len(e_r)
+    else:
+        assert len(e_o) == len(e_r)
+        assert ours.modes.shape == ref.modes.shape
+        assert ours.dynamics.shape == ref.dynamics.shape
+        assert ours.operator.as_numpy_array.shape == ref.operator.as_numpy_array.shape
+    # the signal eigenvalues: ours beyond the numerical rank are 0
+    signal = e_o[np.abs(e_o) > 1e-8]
+    assert len(signal) == min(true_rank, len(e_o))
+    for z in signal:
+        assert np.abs(e_r - z).min() < TOL, (z, e_r)
+    assert np.all(np.abs(e_o[np.abs(e_o) <= 1e-8]) < 1e-12)
+    if len(e_r) >= true_rank:
+        # both reproduce the data (PyDMD's noise modes carry rounding-level amplitudes)
+        assert rel_l2(ref.reconstructed_data, X) < 1e-10
+    assert rel_l2(ours.reconstructed_data, ref.reconstructed_data) < TOL
+
+
+def test_rank_deficient_mrdmd_keeps_pydmds_mode_counts():
+    X = np.hstack([RD["dupcols"][0]] * 4)  # 15 x 160, rank 4
+    ref = pydmd.MrDMD(pydmd.DMD(svd_rank=-1), max_level=2).fit(X)
+    ours = gearscope.MrDMD(gearscope.DMD(svd_rank=-1), max_level=2).fit(X)
+    for level in range(3):
+        for leaf in range(2**level):
+            o, r = ours.dmd_tree[level, leaf], ref.dmd_tree[level, leaf]
+            assert o.operator.as_numpy_array.shape == r.operator.as_numpy_array.shape
+            assert o.modes.shape == r.modes.shape
+    assert rel_l2(ours.reconstructed_data, ref.reconstructed_data) < TOL
+
+
+def test_fbdmd_of_rank_deficient_data_is_refused():
+    X, _ = RD["rank3"]
+    with pytest.raises(ValueError, match="invertible backward operator"):
+        gearscope.FbDMD(svd_rank=-1).fit(X)
 
 
 @pytest.mark.parametrize("d", [1, 3])

@@ -56,11 +56,12 @@ def sample_data():
 
 
 SAMPLE = sample_data()
-# The sample field has rank 2: faer's SVD returns exact zeros for 10 of its 14
-# singular values, where LAPACK returns 1e-15, and gearscope never retains an
-# exactly zero singular value (PyDMD would divide by it). The svd_rank=-1
-# cases therefore run on the field plus seeded noise of 1e-3, which has full
-# rank in both libraries (so do the fixed rank-5 cases).
+# The sample field has rank 2: LAPACK returns singular values near 1e-15 for
+# 12 of its 14, faer often exact zeros. gearscope keeps as many modes as PyDMD
+# there (the shape and count cases below run on it, as PyDMD's own tests do;
+# the modes beyond the numerical rank have eigenvalue 0, docs/python.md). The
+# cases that compare values of those modes run on the field plus seeded
+# noise of 1e-3, which has full rank in both libraries.
 _rng = np.random.default_rng(23)
 FULL = SAMPLE + 1e-3 * (_rng.standard_normal(SAMPLE.shape) + 1j * _rng.standard_normal(SAMPLE.shape))
 
@@ -85,8 +86,8 @@ def assert_rows_up_to_phase(got, want, **tol):
 
 
 def test_shape(lib):
-    dmd = lib.DMD(svd_rank=-1).fit(X=FULL)
-    assert dmd.modes.shape[1] == FULL.shape[1] - 1
+    dmd = lib.DMD(svd_rank=-1).fit(X=SAMPLE)
+    assert dmd.modes.shape[1] == SAMPLE.shape[1] - 1
 
 
 def test_truncation_shape(lib):
@@ -118,11 +119,11 @@ def test_atilde_values(lib):
 
 
 def test_eigs_full_rank(lib):
-    assert len(lib.DMD(svd_rank=-1).fit(X=FULL).eigs) == 14
+    assert len(lib.DMD(svd_rank=-1).fit(X=SAMPLE).eigs) == 14
 
 
 def test_eigs_fixed_rank(lib):
-    assert len(lib.DMD(svd_rank=5).fit(X=FULL).eigs) == 5
+    assert len(lib.DMD(svd_rank=5).fit(X=SAMPLE).eigs) == 5
 
 
 def test_eigs_values(lib):
@@ -132,7 +133,7 @@ def test_eigs_values(lib):
 
 
 def test_dynamics_shape(lib):
-    assert lib.DMD(svd_rank=5).fit(X=FULL).dynamics.shape == (5, SAMPLE.shape[1])
+    assert lib.DMD(svd_rank=5).fit(X=SAMPLE).dynamics.shape == (5, SAMPLE.shape[1])
 
 
 DYNAMICS_RANK1 = np.array(
@@ -165,7 +166,9 @@ def test_dynamics_values(lib):
 
 
 def test_dynamics_opt_shape(lib):
-    assert lib.DMD(svd_rank=5, opt=True).fit(X=FULL).dynamics.shape == (5, SAMPLE.shape[1])
+    dyn = lib.DMD(svd_rank=5, opt=True).fit(X=SAMPLE).dynamics
+    assert dyn.shape == (5, SAMPLE.shape[1])
+    assert np.all(np.isfinite(dyn))
 
 
 def test_dynamics_opt_values(lib):

@@ -2,11 +2,21 @@
 //! `gearscope.pydmd_compat`: conversion of real or complex snapshot
 //! matrices and of the options, one call with the GIL released, the fitted
 //! quantities back as numpy arrays in dicts. Errors become `ValueError`.
+//!
+//! Copies: the snapshot matrix is copied once into a faer matrix before the
+//! GIL is released (a borrowed view would let other Python threads write
+//! into the array while the core reads it; the core works on its own copy
+//! in any case, the mrDMD subtracts level by level); the results are
+//! faer's column-major matrices and are copied once into numpy arrays. The
+//! 1-D results (`eigs`, `amplitudes`, `singular_values`) move without a copy.
 use faer::{c64, Mat};
-use mrdmd::compat::{fit_tree, Amplitudes, CompatDmd, CompatOptions, CompatTree, Data, EigenOrder};
+use mrdmd::compat::{
+    fit_tree, Amplitudes, CompatDmd, CompatOptions, CompatTree, Data, EigenOrder, GivenSvds,
+    SvdFactors,
+};
 use mrdmd::{ModeKind, Rank};
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -49,6 +59,27 @@ impl Owned {
     }
 }
 
+/// The SVD `(σ, U, V)` of one matrix as numpy returns it (`V` already
+/// conjugate-transposed back), real or complex.
+type FactorTuple<'py> = (
+    PyReadonlyArray1<'py, f64>,
+    Bound<'py, PyAny>,
+    Bound<'py, PyAny>,
+);
+
+fn factors_of(t: &FactorTuple<'_>) -> PyResult<SvdFactors> {
+    let sigma = t.0.as_array().to_vec();
+    Ok(match (Owned::extract(&t.1)?, Owned::extract(&t.2)?) {
+        (Owned::Real(u), Owned::Real(v)) => SvdFactors::Real { sigma, u, v },
+        (Owned::Complex(u), Owned::Complex(v)) => SvdFactors::Complex { sigma, u, v },
+        _ => {
+            return Err(PyValueError::new_err(
+                "the given U and V must both be real or both complex",
+            ))
+        }
+    })
+}
+
 /// Options as the Python layer passes them:
 /// `(rank, exact, opt, tlsq_rank, forward_backward, sorted_eigs)` with
 /// `rank` in `Rank::parse`'s words (`oht`, `energy:F`, `fixed:R`, `full`),
@@ -88,19 +119,16 @@ fn mat_to_py<'py>(py: Python<'py>, m: faer::MatRef<'_, c64>) -> Bound<'py, PyArr
     Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]).into_pyarray(py)
 }
 
-fn dmd_dict<'py>(py: Python<'py>, d: &CompatDmd) -> PyResult<Bound<'py, PyDict>> {
+fn dmd_dict<'py>(py: Python<'py>, d: CompatDmd) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
-    out.set_item(
-        "singular_values",
-        d.singular_values.clone().into_pyarray(py),
-    )?;
+    out.set_item("singular_values", d.singular_values.into_pyarray(py))?;
     out.set_item("rank", d.rank)?;
     out.set_item("real", d.real)?;
     out.set_item("operator", mat_to_py(py, d.operator.as_ref()))?;
-    out.set_item("eigs", d.eigenvalues.clone().into_pyarray(py))?;
+    out.set_item("eigs", d.eigenvalues.into_pyarray(py))?;
     out.set_item("eigenvectors", mat_to_py(py, d.eigenvectors.as_ref()))?;
     out.set_item("modes", mat_to_py(py, d.modes.as_ref()))?;
-    out.set_item("amplitudes", d.amplitudes.clone().into_pyarray(py))?;
+    out.set_item("amplitudes", d.amplitudes.into_pyarray(py))?;
     out.set_item("n_snapshots", d.n_snapshots)?;
     Ok(out)
 }
@@ -108,19 +136,31 @@ fn dmd_dict<'py>(py: Python<'py>, d: &CompatDmd) -> PyResult<Bound<'py, PyDict>>
 /// One PyDMD-compatible DMD of the snapshot matrix `x` (columns are
 /// snapshots, float64 or complex128). Returns `singular_values`, `rank`,
 /// `real`, `operator` (`Ã`), `eigs`, `eigenvectors` (`W`), `modes`,
-/// `amplitudes`, `n_snapshots`.
+/// `amplitudes`, `n_snapshots`. `svds`, when given, is numpy's SVD of `X`
+/// and of `Y` (after TLSQ), `((σ, U, V), (σ_b, U_b, V_b))`, used instead of
+/// faer's (the forward-backward DMD: PyDMD's result depends on LAPACK's
+/// singular-vector signs).
 #[pyfunction]
+#[pyo3(signature = (x, options, svds=None))]
 fn pydmd_fit<'py>(
     py: Python<'py>,
     x: &Bound<'py, PyAny>,
     options: OptionTuple,
+    svds: Option<(FactorTuple<'py>, FactorTuple<'py>)>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let data = Owned::extract(x)?;
     let opts = options_of(&options)?;
+    let given = match &svds {
+        Some((f, b)) => Some(GivenSvds {
+            forward: factors_of(f)?,
+            backward: factors_of(b)?,
+        }),
+        None => None,
+    };
     let fit = py
-        .detach(|| CompatDmd::fit(data.data(), &opts))
+        .detach(|| CompatDmd::fit_given(data.data(), &opts, given.as_ref()))
         .map_err(err)?;
-    dmd_dict(py, &fit)
+    dmd_dict(py, fit)
 }
 
 /// PyDMD's `MrDMD.fit` on `x` with the options of every bin in tree order
@@ -155,8 +195,8 @@ fn pydmd_mrdmd<'py>(
     let out = PyDict::new(py);
     out.set_item("max_level", tree.max_level)?;
     let bins = PyList::empty(py);
-    for b in &tree.bins {
-        let d = dmd_dict(py, &b.dmd)?;
+    for b in tree.bins {
+        let d = dmd_dict(py, b.dmd)?;
         d.set_item("level", b.level)?;
         d.set_item("leaf", b.leaf)?;
         d.set_item("start", b.start)?;

@@ -12,10 +12,14 @@
 //!    `Y ← Y V_k V_k*` (Hemati et al. 2017, arXiv:1502.03854);
 //! 2. truncated SVD `X ≈ U_r Σ_r V_r*` of the (real or complex) `X`,
 //!    [`Rank`] choosing `r` from its singular values;
-//! 3. `Ã = U_r* Y V_r Σ_r⁻¹`; with `forward_backward`, also the backward
+//! 3. `Ã = U_r* Y V_r Σ_r⁺`; with `forward_backward`, also the backward
 //!    operator `Ã_b = Ũ* X Ṽ Σ̃⁻¹` from the rank-`r` SVD of `Y` and
 //!    `Ã ← (Ã Ã_b⁻¹)^{1/2}` (Dawson et al. 2016, arXiv:1507.02264), the
-//!    principal square root by the eigen-decomposition;
+//!    principal square root by the eigen-decomposition. As in PyDMD, `Ã`
+//!    and `Ã_b` are each in the basis of their own SVD, so the result depends
+//!    on the relative signs (phases) of the two sets of singular vectors;
+//!    [`CompatDmd::fit_given`] takes the SVDs from the caller (the Python
+//!    layer passes numpy's, i.e. LAPACK's, as PyDMD's are);
 //! 4. `Ã W = W Λ` with unit eigenvectors (optionally sorted by `|λ|`, or by
 //!    real then imaginary part, as PyDMD's `sorted_eigs`);
 //! 5. modes `Φ = U_r W` (projected) or `Φ = Y V_r Σ_r⁻¹ W` (exact);
@@ -32,8 +36,11 @@
 //! Real snapshots take real arithmetic up to the eigen-decomposition (as
 //! numpy does for real arrays) and the reconstruction subtracted between
 //! levels is its real part (PyDMD's `astype(X.dtype)`); complex snapshots
-//! are complex throughout. Singular values that are exactly zero are never
-//! retained (PyDMD would divide by them). The reconstruction of snapshot `j`
+//! are complex throughout. Singular values at or below the noise floor
+//! `σ_0 · max(m, n) · ε` count as zero for the rank rule but are retained as
+//! PyDMD retains them (`Σ_r⁺` then has 0 where PyDMD divides by a rounding
+//! error, and those modes get eigenvalue 0); an all-zero matrix keeps no
+//! mode. The reconstruction of snapshot `j`
 //! is `Σ_k φ_k b_k λ_k^{j − k₀}` with `k₀` the snapshot the amplitudes were
 //! fitted to (0 for the optimal amplitudes).
 
@@ -246,7 +253,7 @@ fn tlsq(x: MatRef<'_, c64>, y: MatRef<'_, c64>, k: usize) -> Result<(Mat<c64>, M
     Ok((x * &vv, y * &vv))
 }
 
-/// The SVD factors and `Ã` of one direction: `(σ (all), r, U_r, V_r, Y V_r Σ_r⁻¹, Ã)`.
+/// The SVD factors and `Ã` of one direction: `(σ (all), r, U_r, V_r, Y V_r Σ_r⁺, Ã)`.
 struct Side {
     sigma: Vec<f64>,
     rank: usize,
@@ -254,56 +261,172 @@ struct Side {
     yvs: Mat<c64>,
     v: Mat<c64>,
     atilde: Mat<c64>,
+    /// How many of the `r` retained singular values are above the noise
+    /// floor ([`noise_floor`]); the others are PyDMD's rounding-level modes.
+    numerical_rank: usize,
 }
 
-fn side_complex(x: MatRef<'_, c64>, y: MatRef<'_, c64>, rank: &Rank) -> Result<Side> {
-    let (m, n) = x.shape();
+/// Thin SVD factors `X = U Σ V*` of one snapshot matrix, given by the
+/// caller instead of computed here: `sigma` non-increasing, `u` and `v` with
+/// one column per singular value. The Python layer passes numpy's (LAPACK's)
+/// factors for the forward-backward DMD, whose result PyDMD lets depend on
+/// the signs LAPACK gives the singular vectors of `X` and `Y`.
+#[derive(Debug, Clone)]
+pub enum SvdFactors {
+    /// Factors of a real matrix.
+    Real {
+        /// `σ`.
+        sigma: Vec<f64>,
+        /// `U`.
+        u: Mat<f64>,
+        /// `V` (not `V*`).
+        v: Mat<f64>,
+    },
+    /// Factors of a complex matrix.
+    Complex {
+        /// `σ`.
+        sigma: Vec<f64>,
+        /// `U`.
+        u: Mat<c64>,
+        /// `V` (not `V*`).
+        v: Mat<c64>,
+    },
+}
+
+impl SvdFactors {
+    fn check(&self, rows: usize, cols: usize, what: &str) -> Result<()> {
+        let (k, us, vs) = match self {
+            SvdFactors::Real { sigma, u, v } => (sigma.len(), u.shape(), v.shape()),
+            SvdFactors::Complex { sigma, u, v } => (sigma.len(), u.shape(), v.shape()),
+        };
+        if k != rows.min(cols) || us != (rows, k) || vs != (cols, k) {
+            return Err(Error::InvalidParameter(format!(
+                "the given SVD of {what} has shapes U {us:?}, σ {k}, V {vs:?}; a {rows} x {cols} matrix needs U ({rows}, {0}), σ {0}, V ({cols}, {0})",
+                rows.min(cols)
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The SVDs of `X` and of `Y` for the forward-backward DMD.
+#[derive(Debug, Clone)]
+pub struct GivenSvds {
+    /// The SVD of `X = [x_0 … x_{T−1}]` (after TLSQ).
+    pub forward: SvdFactors,
+    /// The SVD of `Y = [x_1 … x_T]` (after TLSQ).
+    pub backward: SvdFactors,
+}
+
+/// The noise floor `σ_0 · max(m, n) · ε` of the singular values of an
+/// `m × n` matrix (numpy's `matrix_rank` tolerance): singular values at or
+/// below it are rounding, where LAPACK returns values near `1e-16 σ_0` and
+/// faer often exact zeros.
+fn noise_floor(sigma: &[f64], rows: usize, cols: usize) -> f64 {
+    sigma.first().copied().unwrap_or(0.0) * rows.max(cols) as f64 * f64::EPSILON
+}
+
+/// The retained rank `r` and how many of those singular values are above
+/// the noise floor. The rule sees the singular values with the rounding-level
+/// ones set to zero (which changes only the optimal hard threshold, through
+/// its median); `r` then counts the rounding-level directions as PyDMD does
+/// (`svd_rank=-1`, a fixed rank, an energy fraction); only an all-zero
+/// matrix keeps no mode.
+fn retained_rank(sigma: &[f64], rows: usize, cols: usize, rank: &Rank) -> (usize, usize) {
+    if !(sigma.first().copied().unwrap_or(0.0) > 0.0) {
+        return (0, 0);
+    }
+    let floor = noise_floor(sigma, rows, cols);
+    let clean: Vec<f64> = sigma
+        .iter()
+        .map(|&s| if s > floor { s } else { 0.0 })
+        .collect();
+    let r = rank.select(&clean, rows, cols);
+    let numerical = clean[..r].iter().filter(|&&s| s > 0.0).count();
+    (r, numerical)
+}
+
+/// `Σ_r⁺`: `1/σ_k` above the noise floor, 0 for the rounding-level values
+/// (whose modes then have eigenvalue 0 instead of PyDMD's quotient of two
+/// rounding errors).
+fn inverse_sigma(sigma: &[f64], numerical_rank: usize, r: usize) -> Vec<f64> {
+    (0..r)
+        .map(|k| {
+            if k < numerical_rank {
+                1.0 / sigma[k]
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+fn svd_complex(x: MatRef<'_, c64>) -> Result<(Vec<f64>, Mat<c64>, Mat<c64>)> {
     let svd = x.thin_svd().map_err(|_| Error::NoConvergence("the SVD"))?;
     let sigma: Vec<f64> = svd.S().column_vector().iter().map(|z| z.re).collect();
-    let mut r = rank.select(&sigma, m, n);
-    while r > 0 && !(sigma[r - 1] > 0.0) {
-        r -= 1;
-    }
-    let u = svd.U().subcols(0, r).to_owned();
-    let v = svd.V().subcols(0, r).to_owned();
+    Ok((sigma, svd.U().to_owned(), svd.V().to_owned()))
+}
+
+fn svd_real(x: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f64>, Mat<f64>)> {
+    let svd = x.thin_svd().map_err(|_| Error::NoConvergence("the SVD"))?;
+    let sigma: Vec<f64> = svd.S().column_vector().iter().copied().collect();
+    Ok((sigma, svd.U().to_owned(), svd.V().to_owned()))
+}
+
+/// `Ã = U_r* Y V_r Σ_r⁺` from the complex factors of `X`.
+fn side_complex(
+    (sigma, u, v): (Vec<f64>, MatRef<'_, c64>, MatRef<'_, c64>),
+    y: MatRef<'_, c64>,
+    rank: &Rank,
+) -> Side {
+    let (m, n) = (u.nrows(), v.nrows());
+    let (r, numerical_rank) = retained_rank(&sigma, m, n, rank);
+    let u = u.subcols(0, r).to_owned();
+    let v = v.subcols(0, r).to_owned();
     let mut yvs: Mat<c64> = y * &v;
-    for k in 0..r {
-        let inv = 1.0 / sigma[k];
+    for (k, inv) in inverse_sigma(&sigma, numerical_rank, r)
+        .into_iter()
+        .enumerate()
+    {
         for i in 0..m {
             yvs[(i, k)] *= inv;
         }
     }
     let atilde: Mat<c64> = u.adjoint() * &yvs;
-    Ok(Side {
+    Side {
         sigma,
         rank: r,
         u,
         yvs,
         v,
         atilde,
-    })
+        numerical_rank,
+    }
 }
 
-/// The real-arithmetic side: the same operations as [`crate::Dmd`]'s fit.
-fn side_real(x: MatRef<'_, f64>, y: MatRef<'_, f64>, rank: &Rank) -> Result<(Side, Mat<f64>)> {
-    let (m, n) = x.shape();
-    let svd = x.thin_svd().map_err(|_| Error::NoConvergence("the SVD"))?;
-    let sigma: Vec<f64> = svd.S().column_vector().iter().copied().collect();
-    let mut r = rank.select(&sigma, m, n);
-    while r > 0 && !(sigma[r - 1] > 0.0) {
-        r -= 1;
-    }
-    let u = svd.U().subcols(0, r);
-    let v = svd.V().subcols(0, r);
+/// The real-arithmetic side from the real factors of `X`: the same
+/// operations as [`crate::Dmd`]'s fit (which drops the rounding-level
+/// directions instead).
+fn side_real(
+    (sigma, u, v): (Vec<f64>, MatRef<'_, f64>, MatRef<'_, f64>),
+    y: MatRef<'_, f64>,
+    rank: &Rank,
+) -> (Side, Mat<f64>) {
+    let (m, n) = (u.nrows(), v.nrows());
+    let (r, numerical_rank) = retained_rank(&sigma, m, n, rank);
+    let u = u.subcols(0, r);
+    let v = v.subcols(0, r);
     let mut yvs: Mat<f64> = y * v;
-    for k in 0..r {
-        let inv = 1.0 / sigma[k];
+    for (k, inv) in inverse_sigma(&sigma, numerical_rank, r)
+        .into_iter()
+        .enumerate()
+    {
         for i in 0..m {
             yvs[(i, k)] *= inv;
         }
     }
     let atilde: Mat<f64> = u.transpose() * &yvs;
-    Ok((
+    (
         Side {
             sigma,
             rank: r,
@@ -311,9 +434,10 @@ fn side_real(x: MatRef<'_, f64>, y: MatRef<'_, f64>, rank: &Rank) -> Result<(Sid
             yvs: to_complex(yvs.as_ref()),
             v: to_complex(v),
             atilde: to_complex(atilde.as_ref()),
+            numerical_rank,
         },
         atilde,
-    ))
+    )
 }
 
 /// The principal square root `Q Λ^{1/2} Q⁻¹` of a diagonalisable matrix.
@@ -331,9 +455,41 @@ fn sqrtm(a: MatRef<'_, c64>) -> Result<Mat<c64>> {
     Ok(&ql * &qinv)
 }
 
+/// `(Ã_f Ã_b⁻¹)^{1/2}` (Dawson et al. 2016, eq. 3.4) from the forward side
+/// and the backward side at the same rank, each in the basis of its own SVD
+/// as PyDMD computes them. Refuses a backward operator that is not
+/// invertible (rounding-level singular values of `Y` among the `r`).
+fn forward_backward_root(side: &Side, back: &Side) -> Result<Mat<c64>> {
+    let r = side.rank;
+    if back.rank != r || back.numerical_rank < r {
+        return Err(Error::InvalidParameter(format!(
+            "the forward-backward DMD needs an invertible backward operator, but Y has numerical rank {} below the rank {r}; lower svd_rank",
+            back.numerical_rank
+        )));
+    }
+    let inv = back.atilde.partial_piv_lu().inverse();
+    let prod: Mat<c64> = &side.atilde * &inv;
+    sqrtm(prod.as_ref())
+}
+
 impl CompatDmd {
     /// Fits PyDMD's `DMD(...)` to the columns of `data` (at least two).
     pub fn fit(data: Data<'_>, options: &CompatOptions) -> Result<CompatDmd> {
+        Self::fit_given(data, options, None)
+    }
+
+    /// [`CompatDmd::fit`] with the SVDs of `X` and `Y` given (`svds`), as
+    /// the forward-backward DMD needs them to reproduce PyDMD: PyDMD
+    /// multiplies `Ã_f`, in the basis of `X`'s singular vectors, by `Ã_b⁻¹`,
+    /// in the basis of `Y`'s, so its eigenvalues depend on the relative signs
+    /// (phases) LAPACK gives the two sets. With `svds = None` faer's SVDs are
+    /// used. The factors must be those of `X` and `Y` after TLSQ, real for
+    /// real data.
+    pub fn fit_given(
+        data: Data<'_>,
+        options: &CompatOptions,
+        svds: Option<&GivenSvds>,
+    ) -> Result<CompatDmd> {
         options.rank.validate()?;
         let (m, n) = data.shape();
         if m == 0 || n == 0 {
@@ -355,20 +511,38 @@ impl CompatDmd {
                 )));
             }
         }
-        Self::fit_unchecked(data, options)
+        if let Some(g) = svds {
+            for (f, what) in [(&g.forward, "X"), (&g.backward, "Y")] {
+                f.check(m, n - 1, what)?;
+                let real_factors = matches!(f, SvdFactors::Real { .. });
+                if real_factors != matches!(data, Data::Real(_)) {
+                    return Err(Error::InvalidParameter(format!(
+                        "the given SVD of {what} must be {} like the snapshots",
+                        if real_factors { "complex" } else { "real" }
+                    )));
+                }
+            }
+        }
+        Self::fit_unchecked(data, options, svds)
     }
 
-    fn fit_unchecked(data: Data<'_>, options: &CompatOptions) -> Result<CompatDmd> {
-        let (m, n) = data.shape();
-        let real = matches!(data, Data::Real(_));
-        // the pair (X, Y) and the fitted side; real data stays real unless TLSQ
-        let (side, real_atilde, x, y) = match data {
+    fn fit_unchecked(
+        data: Data<'_>,
+        options: &CompatOptions,
+        svds: Option<&GivenSvds>,
+    ) -> Result<CompatDmd> {
+        let n = data.shape().1;
+        let fb = options.forward_backward;
+        // (X, Y) after TLSQ, real data in real arithmetic (TLSQ of real data
+        // is real); the forward side from the given or faer's SVD of X
+        enum Pair<'a> {
+            RealView(MatRef<'a, f64>, MatRef<'a, f64>),
+            Real(Mat<f64>, Mat<f64>),
+            Complex(Mat<c64>, Mat<c64>),
+        }
+        let pair = match data {
             Data::Real(s) if options.tlsq_rank == 0 => {
-                let (side, at) =
-                    side_real(s.subcols(0, n - 1), s.subcols(1, n - 1), &options.rank)?;
-                let x = to_complex(s.subcols(0, n - 1));
-                let y = to_complex(s.subcols(1, n - 1));
-                (side, Some(at), x, y)
+                Pair::RealView(s.subcols(0, n - 1), s.subcols(1, n - 1))
             }
             _ => {
                 let all = match data {
@@ -382,28 +556,125 @@ impl CompatDmd {
                 if options.tlsq_rank > 0 {
                     (x, y) = tlsq(x.as_ref(), y.as_ref(), options.tlsq_rank)?;
                 }
-                let side = if real {
-                    // TLSQ of real data is real: keep real arithmetic
-                    let xr = Mat::<f64>::from_fn(m, n - 1, |i, j| x[(i, j)].re);
-                    let yr = Mat::<f64>::from_fn(m, n - 1, |i, j| y[(i, j)].re);
-                    let (side, at) = side_real(xr.as_ref(), yr.as_ref(), &options.rank)?;
-                    return Self::finish(data, options, side, Some(at), x, y);
+                if matches!(data, Data::Real(_)) {
+                    let (m, k) = x.shape();
+                    Pair::Real(
+                        Mat::from_fn(m, k, |i, j| x[(i, j)].re),
+                        Mat::from_fn(m, k, |i, j| y[(i, j)].re),
+                    )
                 } else {
-                    side_complex(x.as_ref(), y.as_ref(), &options.rank)?
-                };
-                (side, None, x, y)
+                    Pair::Complex(x, y)
+                }
             }
         };
-        Self::finish(data, options, side, real_atilde, x, y)
+        let real_of = |f: &SvdFactors| -> Option<(Vec<f64>, Mat<f64>, Mat<f64>)> {
+            match f {
+                SvdFactors::Real { sigma, u, v } => Some((sigma.clone(), u.clone(), v.clone())),
+                SvdFactors::Complex { .. } => None,
+            }
+        };
+        let complex_of = |f: &SvdFactors| -> (Vec<f64>, Mat<c64>, Mat<c64>) {
+            match f {
+                SvdFactors::Complex { sigma, u, v } => (sigma.clone(), u.clone(), v.clone()),
+                SvdFactors::Real { sigma, u, v } => (
+                    sigma.clone(),
+                    to_complex(u.as_ref()),
+                    to_complex(v.as_ref()),
+                ),
+            }
+        };
+        match pair {
+            Pair::RealView(x, y) => Self::fit_real(
+                data,
+                options,
+                x,
+                y,
+                svds.and_then(|g| real_of(&g.forward).zip(real_of(&g.backward))),
+            ),
+            Pair::Real(x, y) => Self::fit_real(
+                data,
+                options,
+                x.as_ref(),
+                y.as_ref(),
+                svds.and_then(|g| real_of(&g.forward).zip(real_of(&g.backward))),
+            ),
+            Pair::Complex(x, y) => {
+                let (f, b) = match svds {
+                    Some(g) => (complex_of(&g.forward), Some(complex_of(&g.backward))),
+                    None => (svd_complex(x.as_ref())?, None),
+                };
+                let mut side =
+                    side_complex((f.0, f.1.as_ref(), f.2.as_ref()), y.as_ref(), &options.rank);
+                if fb && side.rank > 0 {
+                    let b = match b {
+                        Some(b) => b,
+                        None => svd_complex(y.as_ref())?,
+                    };
+                    let back = side_complex(
+                        (b.0, b.1.as_ref(), b.2.as_ref()),
+                        x.as_ref(),
+                        &Rank::Fixed(side.rank),
+                    );
+                    side.atilde = forward_backward_root(&side, &back)?;
+                }
+                Self::finish(data, options, side, None)
+            }
+        }
+    }
+
+    fn fit_real(
+        data: Data<'_>,
+        options: &CompatOptions,
+        x: MatRef<'_, f64>,
+        y: MatRef<'_, f64>,
+        given: Option<(
+            (Vec<f64>, Mat<f64>, Mat<f64>),
+            (Vec<f64>, Mat<f64>, Mat<f64>),
+        )>,
+    ) -> Result<CompatDmd> {
+        let (f, b) = match given {
+            Some((f, b)) => (f, Some(b)),
+            None => (svd_real(x)?, None),
+        };
+        let (mut side, at) = side_real((f.0, f.1.as_ref(), f.2.as_ref()), y, &options.rank);
+        let mut real_atilde = Some(at);
+        if options.forward_backward && side.rank > 0 {
+            let b = match b {
+                Some(b) => b,
+                None => svd_real(y)?,
+            };
+            let (back, _) = side_real(
+                (b.0, b.1.as_ref(), b.2.as_ref()),
+                x,
+                &Rank::Fixed(side.rank),
+            );
+            let root = forward_backward_root(&side, &back)?;
+            let r = side.rank;
+            let big = root.norm_max();
+            let imag = (0..r)
+                .flat_map(|i| (0..r).map(move |j| (i, j)))
+                .map(|(i, j)| root[(i, j)].im.abs())
+                .fold(0.0f64, f64::max);
+            // scipy's sqrtm returns the real root of a real matrix when it
+            // exists; the eigen route leaves rounding in its imaginary part
+            real_atilde = if imag <= 1e-12 * big.max(f64::MIN_POSITIVE) {
+                Some(Mat::from_fn(r, r, |i, j| root[(i, j)].re))
+            } else {
+                None
+            };
+            side.atilde = match &real_atilde {
+                Some(a) => to_complex(a.as_ref()),
+                None => root,
+            };
+        }
+        Self::finish(data, options, side, real_atilde)
     }
 
     fn finish(
         data: Data<'_>,
         options: &CompatOptions,
-        mut side: Side,
-        mut real_atilde: Option<Mat<f64>>,
-        x: Mat<c64>,
-        y: Mat<c64>,
+        side: Side,
+        real_atilde: Option<Mat<f64>>,
     ) -> Result<CompatDmd> {
         let (m, n) = data.shape();
         let real = matches!(data, Data::Real(_));
@@ -421,34 +692,6 @@ impl CompatDmd {
                 n_snapshots: n,
                 shift: 0,
             });
-        }
-        if options.forward_backward {
-            let back = side_complex(y.as_ref(), x.as_ref(), &Rank::Fixed(r))?;
-            if back.rank != r {
-                return Err(Error::InvalidParameter(format!(
-                    "the backward operator has rank {} where the forward one has {r}",
-                    back.rank
-                )));
-            }
-            let inv = back.atilde.partial_piv_lu().inverse();
-            let prod: Mat<c64> = &side.atilde * &inv;
-            let root = sqrtm(prod.as_ref())?;
-            let big = root.norm_max();
-            let imag = (0..r)
-                .flat_map(|i| (0..r).map(move |j| (i, j)))
-                .map(|(i, j)| root[(i, j)].im.abs())
-                .fold(0.0f64, f64::max);
-            // scipy's sqrtm returns the real root of a real matrix when it
-            // exists; the eigen route leaves rounding in its imaginary part
-            real_atilde = if real && imag <= 1e-12 * big.max(f64::MIN_POSITIVE) {
-                Some(Mat::from_fn(r, r, |i, j| root[(i, j)].re))
-            } else {
-                None
-            };
-            side.atilde = match &real_atilde {
-                Some(a) => to_complex(a.as_ref()),
-                None => root,
-            };
         }
         let (mut vals, mut w) = match &real_atilde {
             Some(a) => eigen_unit(a.as_ref())?,
@@ -498,6 +741,7 @@ impl CompatDmd {
                     &w,
                     side.v.as_ref(),
                     &side.sigma[..r],
+                    side.numerical_rank < r,
                 )?,
                 0,
             ),
@@ -589,6 +833,7 @@ fn optimal_amplitudes(
     w: &Mat<c64>,
     side_v: MatRef<'_, c64>,
     side_sigma: &[f64],
+    rank_deficient: bool,
 ) -> Result<Vec<c64>> {
     let n = data.shape().1;
     let r = vals.len();
@@ -632,6 +877,12 @@ fn optimal_amplitudes(
                 .collect()
         }
     };
+    if rank_deficient {
+        // the modes beyond the numerical rank share the eigenvalue 0, so
+        // their Vandermonde rows coincide and P is singular: the
+        // minimum-norm solution (numpy's solve, PyDMD's, would need P regular)
+        return lstsq_complex(p.as_ref(), &q);
+    }
     let rhs = Mat::<c64>::from_fn(r, 1, |k, _| q[k]);
     let b = p.partial_piv_lu().solve(&rhs);
     Ok((0..r).map(|k| b[(k, 0)]).collect())
@@ -731,7 +982,7 @@ pub fn fit_tree(
                             )));
                         }
                     }
-                    let dmd = CompatDmd::fit_unchecked(sub, &opts)?;
+                    let dmd = CompatDmd::fit_unchecked(sub, &opts, None)?;
                     let rho = max_cycles / len as f64;
                     let slow = dmd
                         .eigenvalues
@@ -1026,8 +1277,8 @@ mod tests {
                 .zip(sorted(lambdas.to_vec()))
             {
                 // PyDMD's backward operator lives in the basis of Y's SVD,
-                // the forward one in X's: their product is exact only where
-                // the two bases agree, here to 1e-9
+                // the forward one in X's: on noise-free data the two bases
+                // agree (up to signs that cancel here), to 1e-9
                 assert!(
                     (g - w).norm() < 1e-8,
                     "tlsq {tlsq_rank} fb {fb}: {g} vs {w}"
@@ -1046,6 +1297,137 @@ mod tests {
         )
         .unwrap();
         assert!((0..4).all(|i| (0..4).all(|j| fit.operator[(i, j)].im == 0.0)));
+    }
+
+    /// Exactly rank-2 data: the rank rules count the rounding-level
+    /// singular values as PyDMD does, those modes get eigenvalue 0, the
+    /// signal keeps its eigenvalues and the data are reproduced.
+    #[test]
+    fn rank_deficient_data_keep_the_rounding_modes_with_eigenvalue_zero() {
+        let (l1, l2) = (0.97f64, -0.8f64);
+        let data = Mat::<f64>::from_fn(12, 10, |i, j| {
+            (i as f64 + 1.0).sin() * l1.powi(j as i32) + (0.3 * i as f64).cos() * l2.powi(j as i32)
+        });
+        for (rank, want) in [
+            (Rank::Full, 9),
+            (Rank::Fixed(7), 7),
+            (Rank::Fixed(40), 9),
+            (Rank::OptimalHardThreshold, 2),
+            (Rank::Energy(0.9999999), 2),
+        ] {
+            for modes in [ModeKind::Projected, ModeKind::Exact] {
+                let fit = CompatDmd::fit(
+                    Data::Real(data.as_ref()),
+                    &CompatOptions {
+                        rank,
+                        modes,
+                        ..Default::default()
+                    },
+                )
+                .unwrap();
+                assert_eq!(fit.rank, want, "{rank:?}");
+                assert_eq!(fit.eigenvalues.len(), want);
+                let mut signal: Vec<f64> = fit
+                    .eigenvalues
+                    .iter()
+                    .filter(|l| l.norm() > 1e-8)
+                    .map(|l| {
+                        assert!(l.im.abs() < 1e-12);
+                        l.re
+                    })
+                    .collect();
+                signal.sort_by(f64::total_cmp);
+                assert_eq!(signal.len(), 2, "{rank:?} {:?}", fit.eigenvalues);
+                assert!((signal[0] - l2).abs() < 1e-10 && (signal[1] - l1).abs() < 1e-10);
+                assert!(fit
+                    .eigenvalues
+                    .iter()
+                    .all(|l| l.norm() > 1e-8 || l.norm() < 1e-14));
+                let all: Vec<usize> = (0..want).collect();
+                let rec = fit.reconstruct_selected_real(&all, 10);
+                let err = (&rec - &data).norm_l2() / data.norm_l2();
+                assert!(err < 1e-10, "{rank:?} {modes:?}: {err}");
+            }
+        }
+        // the forward-backward operator cannot invert rounding-level values
+        let e = CompatDmd::fit(
+            Data::Real(data.as_ref()),
+            &CompatOptions {
+                rank: Rank::Full,
+                forward_backward: true,
+                ..Default::default()
+            },
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("invertible backward operator"),
+            "{e}"
+        );
+        // all-zero data keep no mode
+        let zero = Mat::<f64>::zeros(4, 6);
+        let fit = CompatDmd::fit(Data::Real(zero.as_ref()), &CompatOptions::default()).unwrap();
+        assert_eq!(fit.rank, 0);
+    }
+
+    /// Given SVDs: faer's own give `fit`'s result bit for bit; flipping the
+    /// sign of one backward singular pair changes the forward-backward
+    /// eigenvalues (PyDMD's result depends on those signs, which is why the
+    /// Python layer passes LAPACK's); wrong shapes are refused.
+    #[test]
+    fn given_svds_drive_the_forward_backward_operator() {
+        let mut state = 3u64;
+        let mut noise = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let data = Mat::<f64>::from_fn(15, 60, |i, j| {
+            let t = j as f64;
+            (0.2 * t + i as f64).sin() + 0.5 * (0.9 * t + 0.3 * i as f64).cos() + 0.3 * noise()
+        });
+        let opts = CompatOptions {
+            rank: Rank::Fixed(6),
+            forward_backward: true,
+            ..Default::default()
+        };
+        let factors = |m: MatRef<'_, f64>| {
+            let (sigma, u, v) = svd_real(m).unwrap();
+            SvdFactors::Real { sigma, u, v }
+        };
+        let (x, y) = (data.subcols(0, 59), data.subcols(1, 59));
+        let given = GivenSvds {
+            forward: factors(x),
+            backward: factors(y),
+        };
+        let own = CompatDmd::fit(Data::Real(data.as_ref()), &opts).unwrap();
+        let via = CompatDmd::fit_given(Data::Real(data.as_ref()), &opts, Some(&given)).unwrap();
+        assert_eq!(own.eigenvalues, via.eigenvalues);
+        let mut flipped = given.clone();
+        if let SvdFactors::Real { u, v, .. } = &mut flipped.backward {
+            for i in 0..u.nrows() {
+                u[(i, 1)] = -u[(i, 1)];
+            }
+            for i in 0..v.nrows() {
+                v[(i, 1)] = -v[(i, 1)];
+            }
+        }
+        let other = CompatDmd::fit_given(Data::Real(data.as_ref()), &opts, Some(&flipped));
+        let moved = match other {
+            Ok(f) => sorted(f.eigenvalues)
+                .iter()
+                .zip(sorted(own.eigenvalues.clone()))
+                .map(|(a, b)| (a - b).norm())
+                .fold(0.0, f64::max),
+            Err(_) => f64::INFINITY,
+        };
+        assert!(moved > 1e-6, "{moved}");
+        let short = GivenSvds {
+            forward: factors(data.subcols(0, 58)),
+            backward: factors(y),
+        };
+        let e = CompatDmd::fit_given(Data::Real(data.as_ref()), &opts, Some(&short)).unwrap_err();
+        assert!(e.to_string().contains("given SVD of X"), "{e}");
     }
 
     #[test]

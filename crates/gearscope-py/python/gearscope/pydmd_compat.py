@@ -29,10 +29,15 @@ Not implemented (each raises ``NotImplementedError`` naming it):
 ``Y``, ``HankelDMD(reconstruction_method=<weights>)``, and ``opt=True``
 together with ``tlsq_rank`` and projected modes. Differences from PyDMD:
 no condition-number warning on input; the lowered ``max_level`` is a
-``UserWarning`` instead of a print; singular values that are exactly zero
-are not retained (PyDMD divides by them); FbDMD's square root is the
-principal root by eigen-decomposition (scipy's ``sqrtm`` uses the Schur form;
-they differ only for defective matrices).
+``UserWarning`` instead of a print; on rank-deficient snapshots the modes
+beyond the numerical rank have eigenvalue 0 (``Σ⁺`` instead of PyDMD's
+division by rounding-level singular values; the same number of modes except
+for the optimal hard threshold, which keeps the numerical rank there); an
+all-zero matrix keeps no mode; FbDMD takes numpy's (LAPACK's) SVDs of ``X``
+and ``Y``, since PyDMD's result depends on their singular-vector signs, and
+its square root is the principal root by eigen-decomposition (scipy's
+``sqrtm`` uses the Schur form; they differ only for defective matrices).
+Details: docs/python.md, "PyDMD-compatible classes".
 """
 import pickle
 import warnings
@@ -130,8 +135,8 @@ class DMDTimeDict(dict):
 
 class DMDOperator:
     """The low-rank operator ``Ã = U_r* Y V_r Σ_r⁻¹`` of a fitted DMD and its
-    eigen-decomposition ``Ã W = W Λ`` (PyDMD's ``DMDOperator``; computed by
-    the Rust core)."""
+    eigen-decomposition ``Ã W = W Λ`` (paper section 3.1, Algorithm 1 steps
+    2–3; PyDMD's ``DMDOperator``; computed by the Rust core)."""
 
     def __init__(self, svd_rank, exact, forward_backward, rescale_mode, sorted_eigs,
                  tikhonov_regularization):
@@ -495,16 +500,43 @@ class DMD(DMDBase):
         self._reset()
         snapshots, shape = _unroll(X)
         options = self._native_options()
-        fit = _core.pydmd_fit(_native(snapshots), options)
+        native = _native(snapshots)
+        svds = _lapack_svds(native, self._tlsq_rank) if self._Atilde._forward_backward else None
+        fit = _core.pydmd_fit(native, options, svds)
         self._snapshots, self._snapshots_shape = snapshots, shape
         self._load(fit, snapshots.shape[1])
         return self
 
 
+def _lapack_svds(snapshots, tlsq_rank):
+    """numpy's (LAPACK's) thin SVDs ``(σ, U, V)`` of ``X`` and of ``Y`` (after
+    TLSQ) for the forward-backward DMD. PyDMD forms ``Ã_f Ã_b⁻¹`` with
+    ``Ã_f`` in the basis of ``X``'s singular vectors and ``Ã_b`` in that of
+    ``Y``'s, so its eigenvalues depend on the signs (phases) LAPACK gives the
+    two sets; on noisy data faer's SVD gives other signs and eigenvalues
+    differ by 1e-3 and more. The rest of the fit runs in the core."""
+    X, Y = snapshots[:, :-1], snapshots[:, 1:]
+    if tlsq_rank:
+        # X ← X V_k V_k*, Y ← Y V_k V_k* over the right singular vectors of [X; Y]
+        Vh = np.linalg.svd(np.vstack([X, Y]), full_matrices=False)[2]
+        Vk = Vh[: min(int(tlsq_rank), Vh.shape[0])]
+        P = Vk.conj().T @ Vk
+        X, Y = X @ P, Y @ P
+    out = []
+    for M in (X, Y):
+        U, s, Vh = np.linalg.svd(M, full_matrices=False)
+        out.append((s, U, Vh.conj().T))
+    return tuple(out)
+
+
 class FbDMD(DMD):
-    """Forward-backward DMD (Dawson et al. 2016, arXiv:1507.02264):
-    ``Ã = (Ã_f Ã_b⁻¹)^{1/2}`` with ``Ã_b`` the operator of the time-reversed
-    pairs at the same rank. PyDMD's ``FbDMD`` arguments."""
+    """Forward-backward DMD (the DMD of paper section 3.1 with the operator
+    of Dawson et al. 2016, arXiv:1507.02264, eq. 3.4):
+    ``Ã = (Ã_f Ã_b⁻¹)^{1/2}`` with ``Ã_f = U* Y V Σ⁻¹`` from the SVD of ``X``
+    and ``Ã_b = Ũ* X Ṽ Σ̃⁻¹`` from the rank-``r`` SVD of ``Y`` (the
+    time-reversed pairs), each in the basis of its own SVD as PyDMD computes
+    them; both SVDs are numpy's (LAPACK's), so that the result is PyDMD's.
+    PyDMD's ``FbDMD`` arguments."""
 
     def __init__(self, svd_rank=0, tlsq_rank=0, exact=False, opt=False, rescale_mode=None,
                  sorted_eigs=False):
@@ -908,7 +940,8 @@ class MrDMD(DMDBase):
             warnings.warn(f"Too many levels... Redefining `max_level` to {self.max_level}")
         self._snapshots, self._snapshots_shape = snapshots, shape
         nodes = list(self.dmd_tree)
-        if all(type(d) in (DMD, FbDMD) for d in nodes):
+        # forward-backward bins need numpy's SVDs (_lapack_svds): bin by bin
+        if all(type(d) is DMD and not d._Atilde._forward_backward for d in nodes):
             self._fit_native(snapshots, nodes)
         else:
             self._fit_python(snapshots)
