@@ -441,12 +441,31 @@ fn side_real(
 }
 
 /// The principal square root `Q Λ^{1/2} Q⁻¹` of a diagonalisable matrix.
+///
+/// A real matrix's real eigenvalues are exactly real (scipy's `sqrtm` works
+/// from the real Schur form), so a negative one has the root `+i√|λ|`; the
+/// complex eigensolver leaves rounding of either sign in its imaginary part,
+/// which would put it on the other side of the branch cut (`−i√|λ|`). An
+/// eigenvalue of a real matrix that is real up to rounding and has no
+/// conjugate partner is therefore taken as exactly real.
 fn sqrtm(a: MatRef<'_, c64>) -> Result<Mat<c64>> {
     let r = a.nrows();
+    let real_input = (0..r).all(|j| (0..r).all(|i| a[(i, j)].im == 0.0));
     let (vals, q) = eigen_complex(a)?;
     let qinv = q.partial_piv_lu().inverse();
     let mut ql = q.clone();
+    let tol = f64::EPSILON.sqrt();
     for (k, l) in vals.iter().enumerate() {
+        let mut l = *l;
+        if real_input && l.re < 0.0 && l.im.abs() <= tol * l.norm() {
+            let partner = vals
+                .iter()
+                .enumerate()
+                .any(|(j, m)| j != k && (*m - l.conj()).norm() <= tol * l.norm());
+            if !partner {
+                l = c64::new(l.re, 0.0);
+            }
+        }
         let s = l.sqrt();
         for i in 0..r {
             ql[(i, k)] *= s;
