@@ -19,7 +19,10 @@ __version__: str
 # An option tuple is (svd_rank, exact, opt snapshot or None for optimal
 # amplitudes, tlsq_rank, forward_backward, sorted_eigs: "" | "abs" | "real").
 DmdOptions = Tuple[str, bool, Optional[int], int, bool, str]
-def pydmd_fit(x: npt.NDArray[Any], options: DmdOptions) -> Dict[str, Any]: ...
+# numpy's SVD of X (or of Y): (singular values, U, V)
+Factors = Tuple[npt.NDArray[Any], npt.NDArray[Any], npt.NDArray[Any]]
+def pydmd_fit(x: npt.NDArray[Any], options: DmdOptions,
+              svds: Optional[Tuple[Factors, Factors]] = None) -> Dict[str, Any]: ...
 def pydmd_mrdmd(x: npt.NDArray[Any], options: Sequence[DmdOptions], max_level: int,
                 max_cycles: float) -> Dict[str, Any]: ...
 
