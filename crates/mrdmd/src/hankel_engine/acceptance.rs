@@ -212,6 +212,14 @@ pub(super) fn gram_slow_error(
                     solved.eigenvalues[k].norm(),
                     solved.amps[k].norm(),
                 );
+                if let Some(model) = &solved.deflation {
+                    let a: Vec<f64> = (0..r).map(|l| solved.w[(l, k)].norm()).collect();
+                    let t = model.terms(&a, &a, &solved.sigma);
+                    eprintln!(
+                        "mrdmd trace:   its error's terms: Gram block {:.2e}, deflated block {:.2e}, across {:.2e} ({} Gram directions)",
+                        t[0], t[1], t[2], model.k
+                    );
+                }
             }
             if near.len() > 4 {
                 eprintln!(

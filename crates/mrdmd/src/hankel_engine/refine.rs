@@ -234,19 +234,30 @@ pub(super) fn merged(
 /// Gram's `δ`).
 const COUPLING_LIMIT: f64 = 1e-3;
 
-/// The error model of a fit from the deflated Gram: bounds `e_lm` on the
-/// first-order errors of `Ã`'s entries `(l, m)` in the basis `[V_S, W]`
-/// (`k` Gram directions, then the deflated Gram's), in the form
-/// `|δÃ_lm| ≤ e_lm` that [`super::acceptance::gram_slow_error`] sums against the
-/// eigenvectors of `Ã`:
+/// The error model of a fit from the deflated Gram: first-order bounds on
+/// the errors of `Ã = Σ⁻¹ F Σ⁻¹` in the basis `[V_S, W]` (`k` Gram
+/// directions, then the deflated Gram's), by blocks of the error `E` of the
+/// basis' own Gram `[V_S, W]ᵀ XᵀX [V_S, W] − Σ²` (the eigenvalues of `Ã`
+/// are those of the pencil `(F, Σ²)`, so an eigenvalue with right and left
+/// eigenvectors `w`, `z` of `Ã`, `zᴴw = 1`, moves by `λ zᴴ Σ⁻¹ E Σ⁻¹ w` to
+/// first order), which [`super::acceptance::gram_slow_error`] sums against
+/// the eigenvectors:
 ///
-/// - both in `V_S`: `δ/(σ_l σ_m)` (the Gram's own error);
-/// - both in `W`: `δ₂/(σ_l σ_m)` ([`deflated_error`]);
-/// - one of each: `ζ/σ_w + h_w/(σ_s σ_w)`, with `ζ` the FFT rounding of the
-///   coupling `C = V_Sᵀ XᵀX W` that [`couple`] removes (its row `s` is
-///   known to `ζ σ_s`) and `h_w` what remains of the coupling after it: the
-///   second-order `δ²/(λ_k − δ − μ_w) + δ (μ_w + δ)/(λ_k − δ)`, or `δ`
-///   where the direction was not corrected.
+/// - both in `V_S`: `‖E_SS‖₂ ≤ δ` — the `V_S` are eigenvectors of the
+///   Gram computed with backward error `δ`, so `E_SS = −V_Sᵀ ΔG V_S`. A
+///   spectral-norm bound, so it enters as `δ ‖Σ_S⁻¹ z_S‖ ‖Σ_S⁻¹ w_S‖`, not
+///   as the entrywise `δ/(σ_l σ_m)` summed (which counts every one of the
+///   `k²` entries at its worst at once: at paper scale 380 times more on a
+///   physical mode, and enough to send level 0 to the explicit data);
+/// - both in `W`: `δ₂/(σ_l σ_m)` entrywise ([`deflated_error`]), summed;
+/// - one of each: column `w` of `Σ_S⁻¹ E_SW` is the FFT rounding of the
+///   coupling `C = V_Sᵀ XᵀX W` that [`couple`] removes, `U_Sᵀ e_w` with
+///   `‖e_w‖ ≤ ζ` (`ζ σ_s` in row `s`: the same Cauchy–Schwarz bound), plus
+///   `Σ_S⁻¹` times what remains of the coupling after the correction, whose
+///   column norm is at most `h_w`: the second-order
+///   `δ²/(λ_k − δ − μ_w) + δ (μ_w + δ)/(λ_k − δ)`, or `δ` where the
+///   direction was not corrected (`‖C‖₂ ≤ δ`). Both are column norms, so
+///   the `V_S` side enters through Euclidean norms too.
 #[derive(Debug, Clone)]
 pub(super) struct Deflation {
     pub k: usize,
@@ -257,9 +268,17 @@ pub(super) struct Deflation {
 }
 
 impl Deflation {
-    /// `Σ_l x_l / σ_l` over the Gram directions.
-    fn s_over(&self, x: &[f64], sigma: &[f64]) -> f64 {
-        (0..self.k).map(|l| x[l] / sigma[l]).sum()
+    /// `‖x_S‖` over the Gram directions.
+    fn s_norm(&self, x: &[f64]) -> f64 {
+        x[..self.k].iter().map(|v| v * v).sum::<f64>().sqrt()
+    }
+
+    /// `‖Σ_S⁻¹ x_S‖` over the Gram directions.
+    fn s_norm_over(&self, x: &[f64], sigma: &[f64]) -> f64 {
+        (0..self.k)
+            .map(|l| (x[l] / sigma[l]).powi(2))
+            .sum::<f64>()
+            .sqrt()
     }
 
     /// `Σ_l x_l / σ_l` over the deflated directions.
@@ -267,26 +286,46 @@ impl Deflation {
         (self.k..sigma.len()).map(|l| x[l] / sigma[l]).sum()
     }
 
-    /// The terms across the two parts, `ζ/σ_w + h_w/(σ_s σ_w)`, summed
-    /// against `a` and `b` both ways.
+    /// The Gram block's term `δ ‖Σ_S⁻¹ a_S‖ ‖Σ_S⁻¹ b_S‖`.
+    fn gram_block(&self, a: &[f64], b: &[f64], sigma: &[f64]) -> f64 {
+        self.delta * self.s_norm_over(a, sigma) * self.s_norm_over(b, sigma)
+    }
+
+    /// The deflated block's term `δ₂ (Σ_W a/σ)(Σ_W b/σ)`.
+    fn deflated_block(&self, a: &[f64], b: &[f64], sigma: &[f64]) -> f64 {
+        self.delta2 * self.w_over(a, sigma) * self.w_over(b, sigma)
+    }
+
+    /// The terms across the two parts, both ways:
+    /// `ζ ‖a_S‖ Σ_W b/σ + ‖Σ_S⁻¹ a_S‖ Σ_W b h/σ` and the same with `a`, `b`
+    /// exchanged.
     fn mixed(&self, a: &[f64], b: &[f64], sigma: &[f64]) -> f64 {
         let k = self.k;
-        let s_sum = |x: &[f64]| (0..k).map(|l| x[l]).sum::<f64>();
         let w_h = |x: &[f64]| {
             (k..sigma.len())
                 .map(|l| x[l] * self.h[l - k] / sigma[l])
                 .sum::<f64>()
         };
-        self.zeta * (s_sum(a) * self.w_over(b, sigma) + self.w_over(a, sigma) * s_sum(b))
-            + self.s_over(a, sigma) * w_h(b)
-            + w_h(a) * self.s_over(b, sigma)
+        self.zeta
+            * (self.s_norm(a) * self.w_over(b, sigma) + self.w_over(a, sigma) * self.s_norm(b))
+            + self.s_norm_over(a, sigma) * w_h(b)
+            + w_h(a) * self.s_norm_over(b, sigma)
     }
 
-    /// `Σ_lm a_l b_m e_lm` for non-negative `a`, `b` (length `r`).
+    /// The first-order bound on `|zᴴ Σ⁻¹ E Σ⁻¹ w|` for non-negative `a ≥
+    /// |z|`, `b ≥ |w|` (length `r`), block by block.
     pub fn bilinear(&self, a: &[f64], b: &[f64], sigma: &[f64]) -> f64 {
-        self.delta * self.s_over(a, sigma) * self.s_over(b, sigma)
-            + self.delta2 * self.w_over(a, sigma) * self.w_over(b, sigma)
-            + self.mixed(a, b, sigma)
+        self.gram_block(a, b, sigma) + self.deflated_block(a, b, sigma) + self.mixed(a, b, sigma)
+    }
+
+    /// The three terms of [`Deflation::bilinear`] (Gram block, deflated
+    /// block, across), for the trace.
+    pub fn terms(&self, a: &[f64], b: &[f64], sigma: &[f64]) -> [f64; 3] {
+        [
+            self.gram_block(a, b, sigma),
+            self.deflated_block(a, b, sigma),
+            self.mixed(a, b, sigma),
+        ]
     }
 
     /// `Σ_l a_l b_l e_ll` plus the mixed terms of [`Deflation::bilinear`]:
@@ -603,41 +642,109 @@ mod tests {
         assert!(decided > 10 && undecided > 10, "{decided} / {undecided}");
     }
 
+    /// The block bounds of [`Deflation`] against perturbations that obey
+    /// them: `|zᴴ Σ⁻¹ E Σ⁻¹ w|` never exceeds [`Deflation::bilinear`], the
+    /// worst-case perturbation of each block attains its term, and the
+    /// bound is never above the entrywise `Σ_lm |z_l| |w_m| e_lm`.
     #[test]
-    fn error_model_sums_are_the_entrywise_bounds_summed() {
+    fn error_model_bounds_every_perturbation_within_its_blocks() {
+        let (k, r) = (3, 6);
         let model = Deflation {
-            k: 2,
+            k,
             delta: 1e-7,
             delta2: 1e-11,
             zeta: 1e-10,
             h: vec![3e-9, 1e-7, 2e-12],
         };
-        let sigma = [40.0, 9.0, 0.3, 0.1, 0.02];
-        let a = [0.5, 0.1, 0.7, 0.2, 0.4];
-        let b = [0.3, 0.9, 0.1, 0.6, 0.2];
-        // e_lm written out entry by entry
-        let e = |l: usize, m: usize| {
-            let (sl, sm) = (sigma[l], sigma[m]);
-            match (l < 2, m < 2) {
-                (true, true) => model.delta / (sl * sm),
-                (false, false) => model.delta2 / (sl * sm),
-                (true, false) => model.zeta / sm + model.h[m - 2] / (sl * sm),
-                (false, true) => model.zeta / sl + model.h[l - 2] / (sl * sm),
-            }
-        };
-        let mut full = 0.0;
-        let mut diag = 0.0;
-        for l in 0..5 {
-            for m in 0..5 {
-                full += a[l] * b[m] * e(l, m);
-                if l == m || (l < 2) != (m < 2) {
-                    diag += a[l] * b[m] * e(l, m);
+        let sigma = [40.0, 9.0, 2.0, 0.3, 0.1, 0.02];
+        let a = [0.5, -0.1, 0.3, 0.7, -0.2, 0.4];
+        let b = [0.3, 0.9, -0.2, 0.1, 0.6, -0.2];
+        let (aa, ba): (Vec<f64>, Vec<f64>) = (
+            a.iter().map(|x: &f64| x.abs()).collect(),
+            b.iter().map(|x: &f64| x.abs()).collect(),
+        );
+        let bound = model.bilinear(&aa, &ba, &sigma);
+        // aᵀ Σ⁻¹ E Σ⁻¹ b for an error E of the basis' Gram
+        let apply = |e: &dyn Fn(usize, usize) -> f64| -> f64 {
+            let mut t = 0.0;
+            for l in 0..r {
+                for m in 0..r {
+                    t += a[l] * e(l, m) * b[m] / (sigma[l] * sigma[m]);
                 }
             }
+            t.abs()
+        };
+        let unit = |x: &[f64]| {
+            let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+            x.iter().map(|v| v / n).collect::<Vec<f64>>()
+        };
+        // the worst E_SS of spectral norm δ: δ u vᵀ along Σ_S⁻¹ a_S, Σ_S⁻¹ b_S
+        let u = unit(&(0..k).map(|l| a[l] / sigma[l]).collect::<Vec<_>>());
+        let v = unit(&(0..k).map(|l| b[l] / sigma[l]).collect::<Vec<_>>());
+        let ss = |l: usize, m: usize| {
+            if l < k && m < k {
+                model.delta * u[l] * v[m]
+            } else {
+                0.0
+            }
+        };
+        let gram_term = model.terms(&aa, &ba, &sigma)[0];
+        assert!((apply(&ss) - gram_term).abs() < 1e-12 * gram_term);
+        // random perturbations within every block's bound
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut rand = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..2000 {
+            // E_SS: a random k × k matrix scaled to spectral norm ≤ δ (by
+            // its Frobenius norm), E_WW entrywise ≤ δ₂, E_SW column w:
+            // Σ_S (unit-norm vector times ζ) + a vector of norm h_w
+            let raw: Vec<f64> = (0..k * k).map(|_| rand()).collect();
+            let fro = raw.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let mut e = vec![0.0; r * r];
+            for l in 0..k {
+                for m in 0..k {
+                    e[l * r + m] = model.delta * raw[l * k + m] / fro;
+                }
+            }
+            for l in k..r {
+                for m in k..r {
+                    e[l * r + m] = model.delta2 * rand();
+                }
+            }
+            for w in k..r {
+                let p = unit(&(0..k).map(|_| rand()).collect::<Vec<_>>());
+                let q = unit(&(0..k).map(|_| rand()).collect::<Vec<_>>());
+                for s in 0..k {
+                    let x = sigma[s] * model.zeta * p[s] * rand().abs()
+                        + model.h[w - k] * q[s] * rand().abs();
+                    e[s * r + w] = x;
+                    e[w * r + s] = x;
+                }
+            }
+            let got = apply(&|l, m| e[l * r + m]);
+            assert!(got <= bound * (1.0 + 1e-12), "{got:e} > {bound:e}");
         }
-        let rel = |x: f64, y: f64| (x - y).abs() / y;
-        assert!(rel(model.bilinear(&a, &b, &sigma), full) < 1e-12);
-        assert!(rel(model.diagonal_and_mixed(&a, &b, &sigma), diag) < 1e-12);
+        // never above the entrywise sum it replaces
+        let entry = |l: usize, m: usize| {
+            let (sl, sm) = (sigma[l], sigma[m]);
+            match (l < k, m < k) {
+                (true, true) => model.delta / (sl * sm),
+                (false, false) => model.delta2 / (sl * sm),
+                (true, false) => model.zeta / sm + model.h[m - k] / (sl * sm),
+                (false, true) => model.zeta / sl + model.h[l - k] / (sl * sm),
+            }
+        };
+        let mut entrywise = 0.0;
+        for l in 0..r {
+            for m in 0..r {
+                entrywise += aa[l] * ba[m] * entry(l, m);
+            }
+        }
+        assert!(bound <= entrywise, "{bound:e} > {entrywise:e}");
     }
 
     #[test]
