@@ -897,3 +897,123 @@ fn explicit_refits_beyond_the_fallback_allowance_fail_with_one_sentence() {
     // both outcomes must occur, or the test checks nothing
     assert!(failed > 0 && passed > 0, "failed {failed}, passed {passed}");
 }
+
+/// A tone of angular frequency `edge (1 + eta)` per sample (with `edge`
+/// the level-0 slow-mode boundary `2π max_cycles / L`) added to the
+/// deflated-Gram signals of [`deflated_gram_fits_match_dense`]: its
+/// eigenvalue lies a relative `eta` from the boundary, where the
+/// slow-mode count of level 0 turns on the eigenvalue's error bound.
+fn tone_at_the_boundary(n: usize, d: usize, eta: f64, amplitude: f64, seed: u64) -> Vec<f64> {
+    let edge = 2.0 * std::f64::consts::PI / (n - d) as f64;
+    tones_on_offset(n, (0.0221, 0.0569), (0.0, 0.0), 1e-7, seed)
+        .into_iter()
+        .enumerate()
+        .map(|(i, v)| v + amplitude * (edge * (1.0 + eta) * i as f64 + 0.7).cos())
+        .collect()
+}
+
+/// One near-boundary case: `None` when the dense engine is too sensitive
+/// to its own rounding to be compared; otherwise the hankel engine's fits
+/// and whether every bin's slow-mode count and `r_0` (to 10⁻⁶) agree.
+fn near_boundary_case(y: &[f64], d: usize, modes: ModeKind) -> Option<(Vec<String>, bool, f64)> {
+    let opts = options(Rank::OptimalHardThreshold, modes, 3);
+    let a = DenseEngine
+        .decompose(y, d, &opts, &Request::default())
+        .unwrap();
+    let nudged: Vec<f64> = y
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v * (1.0 + 1e-15 * (((i * 7919) % 13) as f64 - 6.0) / 6.0))
+        .collect();
+    let b = DenseEngine
+        .decompose(&nudged, d, &opts, &Request::default())
+        .unwrap();
+    if rel_l2(b.residual(0).unwrap(), a.residual(0).unwrap()) > 1e-7 {
+        return None;
+    }
+    let h = HankelEngine::default()
+        .decompose(y, d, &opts, &Request::default())
+        .unwrap();
+    let fits: Vec<String> = h
+        .levels
+        .iter()
+        .flatten()
+        .map(|b| b.fit.name().to_string())
+        .collect();
+    let counts = a
+        .levels
+        .iter()
+        .flatten()
+        .zip(h.levels.iter().flatten())
+        .all(|(p, q)| p.rank == q.rank && p.slow.len() == q.slow.len());
+    let e = rel_l2(h.residual(0).unwrap(), a.residual(0).unwrap());
+    Some((fits, counts && e < 1e-6, e))
+}
+
+/// Deflated fits with a mode just inside and just outside the level-0
+/// slow-mode boundary still match the dense engine: the boundary test of
+/// a deflated fit bounds the eigenvalue's error through Euclidean norms
+/// of its eigenvectors (`refine::Deflation`), and these cases are where
+/// a bound too small would give another slow-mode count. The wide sweep is
+/// [`near_boundary_sweep_matches_dense`] (ignored: run by hand).
+#[test]
+fn deflated_fits_near_the_slow_mode_boundary_match_dense() {
+    let (n, d) = (3000, 2000);
+    let mut compared = 0;
+    for (eta, seed) in [(3e-3, 3), (-3e-3, 13)] {
+        let y = tone_at_the_boundary(n, d, eta, 0.3, seed);
+        let Some((fits, ok, e)) = near_boundary_case(&y, d, ModeKind::Projected) else {
+            continue;
+        };
+        eprintln!("eta {eta:e} seed {seed}: fits {fits:?}, r_0 {e:.1e}");
+        assert!(
+            ok,
+            "eta {eta:e} seed {seed}: differs from dense (r_0 {e:.1e})"
+        );
+        compared += 1;
+    }
+    assert!(compared >= 1, "no well-conditioned case");
+}
+
+/// The sweep behind [`deflated_fits_near_the_slow_mode_boundary_match_dense`]:
+/// relative distances `±10⁻¹ … ±10⁻⁴` from the boundary, four seeds, two
+/// amplitudes, projected and exact modes. Run by hand
+/// (`cargo test --release -p mrdmd --test engines -- --ignored near_boundary
+/// --nocapture`); it prints every case and the counts, and fails on any
+/// difference from the dense engine.
+#[test]
+#[ignore]
+fn near_boundary_sweep_matches_dense() {
+    let (n, d) = (3000, 2000);
+    let (mut compared, mut deflated, mut misses) = (0, 0, Vec::new());
+    for eta in [1e-1, 3e-2, 1e-2, 3e-3, 1e-3, 3e-4, 1e-4] {
+        for sign in [1.0, -1.0] {
+            for seed in [3, 13, 23, 33] {
+                for amplitude in [0.3, 0.03] {
+                    for modes in [ModeKind::Projected, ModeKind::Exact] {
+                        let y = tone_at_the_boundary(n, d, sign * eta, amplitude, seed);
+                        let what = format!(
+                            "eta {:+e} seed {seed} amplitude {amplitude} {modes:?}",
+                            sign * eta
+                        );
+                        let Some((fits, ok, e)) = near_boundary_case(&y, d, modes) else {
+                            eprintln!("{what}: not compared");
+                            continue;
+                        };
+                        eprintln!("{what}: fits {fits:?}, r_0 {e:.1e}, match {ok}");
+                        compared += 1;
+                        deflated += fits.iter().any(|f| f == "deflated") as usize;
+                        if !ok {
+                            misses.push(what);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{compared} cases compared, {deflated} with a deflated fit, {} misses",
+        misses.len()
+    );
+    assert!(misses.is_empty(), "{misses:?}");
+}
