@@ -82,34 +82,38 @@ pub(super) fn deflated_gram(
     let nx = data.len - 1;
     let k = vs.ncols();
     let starts: Vec<usize> = (0..nx).step_by(BLOCK).collect();
-    let blocks: Vec<(Mat<f64>, Mat<f64>)> = starts
-        .par_iter()
-        .map(|&j0| {
-            let b = BLOCK.min(nx - j0);
-            // P e_j = e_j − V_S V_S[j, :]ᵀ
-            let vs_rows = vs.as_ref().subrows(j0, b);
-            let mut p: Mat<f64> = -(vs * vs_rows.transpose());
-            for c in 0..b {
-                p[(j0 + c, c)] += 1.0;
-            }
-            let z = data.gram_apply(ops, corr, 0, 0, &p);
-            // V_Sᵀ XᵀX P e_j (the coupling), then P z
-            let proj: Mat<f64> = vs.transpose() * &z;
-            let pz = &z - vs * &proj;
-            (pz, proj)
-        })
-        .collect();
     let mut a = Mat::<f64>::zeros(nx, nx);
     let mut c = Mat::<f64>::zeros(k, nx);
-    for (&j0, (blk, proj)) in starts.iter().zip(&blocks) {
-        a.as_mut()
-            .submatrix_mut(0, j0, nx, blk.ncols())
-            .copy_from(blk);
-        c.as_mut()
-            .submatrix_mut(0, j0, k, proj.ncols())
-            .copy_from(proj);
+    // as many blocks at once as there are threads, each copied into `A'`
+    // and `C_P` before the next group (at paper scale the blocks of all
+    // columns at once were another 600 MB beside `A'`)
+    for group in starts.chunks(rayon::current_num_threads().max(1)) {
+        let blocks: Vec<(Mat<f64>, Mat<f64>)> = group
+            .par_iter()
+            .map(|&j0| {
+                let b = BLOCK.min(nx - j0);
+                // P e_j = e_j − V_S V_S[j, :]ᵀ
+                let vs_rows = vs.as_ref().subrows(j0, b);
+                let mut p: Mat<f64> = -(vs * vs_rows.transpose());
+                for c in 0..b {
+                    p[(j0 + c, c)] += 1.0;
+                }
+                let z = data.gram_apply(ops, corr, 0, 0, &p);
+                // V_Sᵀ XᵀX P e_j (the coupling), then P z
+                let proj: Mat<f64> = vs.transpose() * &z;
+                let pz = &z - vs * &proj;
+                (pz, proj)
+            })
+            .collect();
+        for (&j0, (blk, proj)) in group.iter().zip(&blocks) {
+            a.as_mut()
+                .submatrix_mut(0, j0, nx, blk.ncols())
+                .copy_from(blk);
+            c.as_mut()
+                .submatrix_mut(0, j0, k, proj.ncols())
+                .copy_from(proj);
+        }
     }
-    drop(blocks);
     for j in 0..nx {
         for i in j + 1..nx {
             let s = 0.5 * (a[(i, j)] + a[(j, i)]);
