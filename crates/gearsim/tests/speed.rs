@@ -1,6 +1,7 @@
 //! The gear model at a prescribed varying speed (`gearsim::speed`): the
 //! chain-rule transmission-error force, the crack window in gear angle, the
-//! angle column, and the constant profile reproducing the paper's model.
+//! angle column, and the constant profile reproducing the paper's model;
+//! for the sinusoidal drift and the seeded turbulent speed.
 use gearsim::{
     simulate_gear, simulate_gear_with_speed, Crack, GearModel, GearParams, GearSimConfig,
     SpeedProfile,
@@ -13,14 +14,29 @@ fn drift() -> SpeedProfile {
     }
 }
 
+/// `turbulent:0.2:5:0.5` over 3000 model time units (about 15 revolutions).
+fn turbulent() -> SpeedProfile {
+    SpeedProfile::parse(
+        "turbulent:0.2:5:0.5",
+        3000.0,
+        GearParams::default().revolution_period(),
+    )
+    .unwrap()
+}
+
 #[test]
 fn te_force_is_the_second_derivative_of_the_phase_driven_error() {
+    for sp in [drift(), turbulent()] {
+        te_force_check(sp);
+    }
+}
+
+fn te_force_check(sp: SpeedProfile) {
     // at x = 1, v = 0 the acceleration is F_m + F_te(t) (no contact force)
     let p = GearParams::default();
-    let sp = drift();
     let m = GearModel::new(p.clone(), None, None)
         .unwrap()
-        .with_speed(sp)
+        .with_speed(sp.clone())
         .unwrap();
     let e = |t: f64| -> f64 {
         let phi = p.mesh_frequency * sp.phase(t);
@@ -42,12 +58,17 @@ fn te_force_is_the_second_derivative_of_the_phase_driven_error() {
 
 #[test]
 fn crack_follows_the_gear_angle() {
+    for sp in [drift(), turbulent()] {
+        crack_check(sp);
+    }
+}
+
+fn crack_check(sp: SpeedProfile) {
     let p = GearParams::default();
-    let sp = drift();
     let rev = p.revolution_period();
     let m = GearModel::new(p, Some(Crack::new(0.13).unwrap()), None)
         .unwrap()
-        .with_speed(sp)
+        .with_speed(sp.clone())
         .unwrap();
     let mut hits = 0;
     for k in 0..60_000 {
@@ -70,12 +91,14 @@ fn constant_profile_is_the_paper_model_and_angle_follows_the_phase() {
     let a = simulate_gear(&cfg).unwrap();
     let b = simulate_gear_with_speed(&cfg, SpeedProfile::Constant).unwrap();
     assert_eq!(a, b);
-    let sp = drift();
-    let c = simulate_gear_with_speed(&cfg, sp).unwrap();
-    let rev = cfg.params.revolution_period();
-    for (t, ang) in c.t.iter().zip(&c.angle_deg) {
-        assert!((ang - 360.0 * sp.phase(*t) / rev).abs() < 1e-9);
+    for sp in [drift(), turbulent()] {
+        let c = simulate_gear_with_speed(&cfg, sp.clone()).unwrap();
+        let rev = cfg.params.revolution_period();
+        for (t, ang) in c.t.iter().zip(&c.angle_deg) {
+            assert!((ang - 360.0 * sp.phase(*t) / rev).abs() < 1e-9);
+        }
+        assert!(c.angle_deg.windows(2).all(|w| w[1] > w[0]));
+        assert_ne!(a.acc, c.acc);
+        assert!(c.acc.iter().all(|v| v.is_finite()));
     }
-    assert_ne!(a.acc, c.acc);
-    assert!(c.acc.iter().all(|v| v.is_finite()));
 }

@@ -79,7 +79,10 @@ pub struct SimulateArgs {
     /// Speed of the driving shaft relative to the nominal one: constant,
     /// ramp:FROM:TO (linear over the record, e.g. ramp:0.8:1.2) or
     /// drift:AMPL:PERIOD (1 + AMPL sin(2π t/P), P in nominal revolutions of
-    /// the damaged gear, e.g. drift:0.2:1.5) [default: constant].
+    /// the damaged gear, e.g. drift:0.2:1.5) or turbulent:INTENSITY[:SEED[:TAU]]
+    /// (a seeded random speed of relative std INTENSITY ≤ 0.5, time constant
+    /// TAU nominal revolutions [default 1], never below 20 % of nominal)
+    /// [default: constant].
     #[arg(long)]
     pub speed_profile: Option<String>,
     /// Append a tachometer column `tach` (0/5 V) with this many pulses per
