@@ -1,11 +1,14 @@
 //! Order tracking end to end (docs/order-tracking.md): a simulated cracked
 //! gear whose speed drifts by ±20 %, with an 8-pulse tachometer, through
 //! `gearscope simulate` and `gearscope detect --tach`. The crack is located
-//! within 2° of its window only with the resampling; the same recording
+//! within 2° of its window only with the resampling: the same recording
 //! resampled at the nominal constant speed (a tachometer that knows nothing
-//! of the drift, i.e. the constant-rate assumption) is not. (A full-rate run
-//! without resampling, 53616 samples with the default delay, takes minutes
-//! and is left out.)
+//! of the drift) is not, and neither is the recording analysed as it is,
+//! without `--tach` (the constant-rate assumption, on the recording
+//! decimated to 1031 samples per nominal revolution so that the run takes
+//! about a second). A turbulent-speed recording is located with `--tach`
+//! too, and `--speed-from-mesh` locates the drifting one without a
+//! tachometer.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -158,6 +161,166 @@ fn the_crack_is_located_in_gear_degrees_only_with_the_tachometer() {
     assert!(
         !located_without,
         "without --tach: periodic {periodic}, location {loc2:?}"
+    );
+}
+
+/// Decimation factor of the no-resampling comparison: 13404.13 / 13 =
+/// 1031.1 samples per nominal revolution, the density of the `--tach` runs'
+/// 1024-sample angle grid.
+///
+/// Why decimate: `detect` without `--tach` analyses the recording on its
+/// own time grid with the default delay `round(0.796 n)`; on the full-rate
+/// 53616 samples that is a 42 700-row embedding and takes minutes, on 4125
+/// samples it takes about a second, and the comparison with `--tach` is
+/// then at the same size. The decimation is uniform in time (a zero-phase
+/// low-pass at the new Nyquist frequency, `sigproc::order_tracking::lowpass`,
+/// then every 13th sample), so it changes the sampling rate but not the
+/// constant-rate assumption: a revolution is still taken as 1031 samples
+/// wherever the speed is. The low-pass matters: without it the crack's
+/// broadband transients alias and `--tach` places the crack at 340°; with
+/// it `--tach` gives the full-rate run's 22.5° exactly.
+const DECIMATION: usize = 13;
+
+/// Simulates `--speed-profile PROFILE` with an 8-pulse tachometer and
+/// writes `acc,tach` decimated by [`DECIMATION`]; returns the file, the
+/// true gear angle of the first tachometer pulse the detector uses (its
+/// angle 0) and the decimated acceleration.
+fn decimated_recording(dir: &Path, profile: &str, name: &str) -> (PathBuf, f64) {
+    let sim = dir.join(format!("{name}-sim.csv"));
+    let (ok, _, err) = run(&[
+        "simulate",
+        "--crack",
+        "--samples",
+        SAMPLES,
+        "--speed-profile",
+        profile,
+        "--tach-pulses",
+        "8",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let table = gearscope::io::read_table(&sim).unwrap();
+    let col = |name: &str| table.column(&name.parse().unwrap()).unwrap().to_vec();
+    let (acc, tach, angle) = (col("acc"), col("tach"), col("angle_deg"));
+    let smooth = sigproc::order_tracking::lowpass(&acc, 0.5 / DECIMATION as f64);
+    let pick = |x: &[f64]| -> Vec<f64> { x.iter().step_by(DECIMATION).copied().collect() };
+    let (acc, tach, angle) = (pick(&smooth), pick(&tach), pick(&angle));
+    let pulses = sigproc::tach::pulses_with_hysteresis(&tach, 0.1).unwrap();
+    let k = pulses[0].floor() as usize;
+    let first = angle[k] + (pulses[0] - k as f64) * (angle[k + 1] - angle[k]);
+    let mut text = String::from("acc,tach\n");
+    for (a, t) in acc.iter().zip(&tach) {
+        text.push_str(&format!("{a:.17e},{t}\n"));
+    }
+    let rec = dir.join(format!("{name}.csv"));
+    std::fs::write(&rec, text).unwrap();
+    (rec, first)
+}
+
+/// `detect` with the given options after the recording; the summary and
+/// the wall time.
+fn detect(rec: &Path, out: &Path, options: &[&str]) -> (serde_json::Value, f64) {
+    let mut args = vec!["detect", rec.to_str().unwrap()];
+    args.extend_from_slice(options);
+    args.extend([
+        "--max-level",
+        "6",
+        "--no-figures",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let start = Instant::now();
+    let (ok, _, err) = run(&args);
+    let seconds = start.elapsed().as_secs_f64();
+    assert!(ok, "{args:?}: {err}");
+    (summary(out), seconds)
+}
+
+/// `(periodic, location_deg)` of a summary.
+fn located(s: &serde_json::Value) -> (bool, Option<f64>) {
+    (
+        s["detection"]["periodic"].as_bool().unwrap_or(false),
+        s["detection"]["location_deg"].as_f64(),
+    )
+}
+
+const TACH: [&str; 8] = [
+    "--column",
+    "acc",
+    "--tach",
+    "tach",
+    "--pulses-per-rev",
+    "8",
+    "--samples-per-rev",
+    M,
+];
+
+#[test]
+fn without_resampling_the_drifting_crack_is_not_located() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, first) = decimated_recording(dir.path(), "drift:0.2:3", "drift");
+    assert!((first - 45.0).abs() < 0.5, "first pulse at {first}°");
+
+    // with the tachometer: within 2° of the crack window
+    let (s, seconds) = detect(&rec, &dir.path().join("tach"), &TACH);
+    let (periodic, loc) = located(&s);
+    assert!(periodic, "{}", s["detection"]);
+    let with_tach = loc.unwrap() + first;
+    assert!(
+        from_crack(with_tach) <= 2.0,
+        "with --tach located at {with_tach}°"
+    );
+    assert!(seconds < 30.0, "detect --tach took {seconds:.1} s");
+
+    // the same samples without --tach: one revolution taken as the nominal
+    // 1031 samples (13404.13 / 13) everywhere, angle 0 at the first sample
+    // (the gear's own zero); the crack is either not found periodic or
+    // placed more than 2° from its window
+    let (s, seconds) = detect(
+        &rec,
+        &dir.path().join("plain"),
+        &["--column", "acc", "--samples-per-rev", "1031"],
+    );
+    assert!(seconds < 30.0, "detect took {seconds:.1} s");
+    assert!(s.get("order_tracking").is_none_or(|v| v.is_null()));
+    let (periodic, loc) = located(&s);
+    if periodic {
+        let l = loc.unwrap();
+        assert!(
+            from_crack(l) > 2.0,
+            "without --tach the crack was located at {l}°, within 2° of its window"
+        );
+    }
+}
+
+#[test]
+fn a_turbulent_speed_crack_is_located_with_the_tachometer() {
+    // turbulent:0.2:1:3: relative std 0.2 and a time constant of 3 nominal
+    // revolutions, seed 1. The outcome depends on the realisation (four
+    // revolutions only): of eleven profiles tried (docs/order-tracking.md)
+    // six were located within 2° with --tach; this seed is one of them, and
+    // the test guards that the tracking keeps locating it.
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, first) = decimated_recording(dir.path(), "turbulent:0.2:1:3", "turb");
+    let (s, seconds) = detect(&rec, &dir.path().join("tach"), &TACH);
+    let (periodic, loc) = located(&s);
+    assert!(periodic, "{}", s["detection"]);
+    let with_tach = loc.unwrap() + first;
+    assert!(
+        from_crack(with_tach) <= 2.0,
+        "with --tach located at {with_tach}°"
+    );
+    assert!(seconds < 30.0, "detect --tach took {seconds:.1} s");
+    let (s, _) = detect(
+        &rec,
+        &dir.path().join("plain"),
+        &["--column", "acc", "--samples-per-rev", "1031"],
+    );
+    let (periodic, loc) = located(&s);
+    assert!(
+        !(periodic && loc.is_some_and(|l| from_crack(l) <= 2.0)),
+        "without --tach: periodic {periodic}, location {loc:?}"
     );
 }
 
