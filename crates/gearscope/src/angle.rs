@@ -15,7 +15,8 @@
 //!   rejected ([`sigproc::tach::speed_from_pulses`]) with one warning line
 //!   naming how many.
 //! - **Mesh harmonic** (no tachometer): the speed track of the short-time
-//!   spectrum's mesh-harmonic peak ([`sigproc::order_tracking::mesh_speed_track`]),
+//!   spectrum's mesh-harmonic peak ([`sigproc::order_tracking::mesh_speed_track_near`]),
+//!   searched near `ORDER / --nominal-samples-per-rev` when that is given,
 //!   integrated to virtual pulses, with its standard error stated.
 //! - `M` (samples per revolution of the monitored gear): `--samples-per-rev`
 //!   (a whole number), else the recording's mean samples per revolution,
@@ -54,6 +55,12 @@ pub struct AngleArgs {
     /// tachometer.
     #[arg(long, conflicts_with = "tach")]
     pub speed_from_mesh: Option<f64>,
+    /// With --speed-from-mesh: input samples per revolution of the monitored
+    /// gear at the nominal speed; the mesh harmonic is then searched within
+    /// ±30 % of ORDER / this (cycles per sample) instead of taking the
+    /// spectrum's strongest line.
+    #[arg(long)]
+    pub nominal_samples_per_rev: Option<f64>,
 }
 
 impl AngleArgs {
@@ -83,6 +90,14 @@ impl AngleArgs {
         if let Some(o) = self.speed_from_mesh {
             if !(o > 0.0 && o.is_finite()) {
                 bail!("--speed-from-mesh must be a positive mesh order, got {o}");
+            }
+        }
+        if let Some(s) = self.nominal_samples_per_rev {
+            if self.speed_from_mesh.is_none() {
+                bail!("--nominal-samples-per-rev needs --speed-from-mesh ORDER");
+            }
+            if !(s > 0.0 && s.is_finite()) {
+                bail!("--nominal-samples-per-rev must be a positive number of samples, got {s}");
             }
         }
         Ok(())
@@ -211,8 +226,13 @@ pub fn track(
             (speed.pulses, revs, ratio, json)
         }
         (None, Some(order)) => {
-            let est = sigproc::order_tracking::mesh_speed_track(&signal.values, order)
-                .context("estimating the speed from the mesh harmonic")?;
+            let nominal = angle.nominal_samples_per_rev;
+            let est = sigproc::order_tracking::mesh_speed_track_near(
+                &signal.values,
+                order,
+                nominal.map(|s| 1.0 / s),
+            )
+            .context("estimating the speed from the mesh harmonic")?;
             let scale = fs.unwrap_or(1.0);
             let unit = if fs.is_some() {
                 "Hz"
@@ -239,6 +259,14 @@ pub fn track(
                 "frequency_std_error_relative": est.std_error / est.mean_frequency,
                 "mesh_frequency_min": est.band.0 * scale,
                 "mesh_frequency_max": est.band.1 * scale,
+                "nominal_samples_per_rev": nominal,
+                "search": match nominal {
+                    None => "the strongest line of the mean spectrum".to_string(),
+                    Some(s) => format!(
+                        "the strongest line within ±{:.0} % of {order} / {s} cycles per sample",
+                        100.0 * sigproc::order_tracking::NOMINAL_SEARCH_BAND
+                    ),
+                },
                 "std_error_rule": "bin width / sqrt(12) per frame (uniform error within one bin of the short-time FFT)",
             });
             (est.pulses, est.pulse_revs, 1.0, json)

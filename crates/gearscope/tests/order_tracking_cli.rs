@@ -184,8 +184,8 @@ const DECIMATION: usize = 13;
 /// Simulates `--speed-profile PROFILE` with an 8-pulse tachometer and
 /// writes `acc,tach` decimated by [`DECIMATION`]; returns the file, the
 /// true gear angle of the first tachometer pulse the detector uses (its
-/// angle 0) and the decimated acceleration.
-fn decimated_recording(dir: &Path, profile: &str, name: &str) -> (PathBuf, f64) {
+/// angle 0) and the true gear angle at every decimated sample.
+fn decimated_recording(dir: &Path, profile: &str, name: &str) -> (PathBuf, f64, Vec<f64>) {
     let sim = dir.join(format!("{name}-sim.csv"));
     let (ok, _, err) = run(&[
         "simulate",
@@ -215,7 +215,7 @@ fn decimated_recording(dir: &Path, profile: &str, name: &str) -> (PathBuf, f64) 
     }
     let rec = dir.join(format!("{name}.csv"));
     std::fs::write(&rec, text).unwrap();
-    (rec, first)
+    (rec, first, angle)
 }
 
 /// `detect` with the given options after the recording; the summary and
@@ -259,7 +259,7 @@ const TACH: [&str; 8] = [
 #[test]
 fn without_resampling_the_drifting_crack_is_not_located() {
     let dir = tempfile::tempdir().unwrap();
-    let (rec, first) = decimated_recording(dir.path(), "drift:0.2:3", "drift");
+    let (rec, first, _) = decimated_recording(dir.path(), "drift:0.2:3", "drift");
     assert!((first - 45.0).abs() < 0.5, "first pulse at {first}°");
 
     // with the tachometer: within 2° of the crack window
@@ -302,7 +302,7 @@ fn a_turbulent_speed_crack_is_located_with_the_tachometer() {
     // six were located within 2° with --tach; this seed is one of them, and
     // the test guards that the tracking keeps locating it.
     let dir = tempfile::tempdir().unwrap();
-    let (rec, first) = decimated_recording(dir.path(), "turbulent:0.2:1:3", "turb");
+    let (rec, first, _) = decimated_recording(dir.path(), "turbulent:0.2:1:3", "turb");
     let (s, seconds) = detect(&rec, &dir.path().join("tach"), &TACH);
     let (periodic, loc) = located(&s);
     assert!(periodic, "{}", s["detection"]);
@@ -322,6 +322,105 @@ fn a_turbulent_speed_crack_is_located_with_the_tachometer() {
         !(periodic && loc.is_some_and(|l| from_crack(l) <= 2.0)),
         "without --tach: periodic {periodic}, location {loc:?}"
     );
+}
+
+#[test]
+fn speed_from_mesh_locates_the_drifting_crack_within_its_angle_uncertainty() {
+    // the decimated drifting recording (1031 samples per nominal
+    // revolution), analysed without its tachometer column
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, _, angle) = decimated_recording(dir.path(), "drift:0.2:3", "drift");
+    // ORDER 32: the second mesh harmonic of the 16-tooth gear, this
+    // signal's strongest line (its spectrum in orders peaks at 29–32, ten
+    // times the order-16 line), the harmonic to pick (docs/order-tracking.md)
+    let (s, seconds) = detect(
+        &rec,
+        &dir.path().join("mesh32"),
+        &[
+            "--column",
+            "acc",
+            "--speed-from-mesh",
+            "32",
+            "--samples-per-rev",
+            M,
+        ],
+    );
+    assert!(
+        seconds < 30.0,
+        "detect --speed-from-mesh took {seconds:.1} s"
+    );
+    let ot = &s["order_tracking"];
+    assert_eq!(ot["source"], "mesh harmonic");
+    // the tolerance from the stated uncertainty: an independent frequency
+    // error σ_f per frame integrates over K frames of `hop` samples to an
+    // angle error of σ_f / ORDER · hop · √K revolutions; two of them
+    let sigma_f = ot["frequency_std_error"].as_f64().unwrap();
+    let hop = ot["hop"].as_f64().unwrap();
+    let frames = ot["frames"].as_f64().unwrap();
+    let sigma_deg = 360.0 * sigma_f / 32.0 * hop * frames.sqrt();
+    let tolerance = 2.0 * sigma_deg;
+    assert!(
+        (5.0..20.0).contains(&tolerance),
+        "tolerance {tolerance}° (σ_f {sigma_f}, hop {hop}, {frames} frames)"
+    );
+    // angle 0 of the tracking is the first frame centre: its true gear angle
+    let c = ot["first_sample"].as_f64().unwrap();
+    let k = c.floor() as usize;
+    let zero = angle[k] + (c - k as f64) * (angle[k + 1] - angle[k]);
+    let (periodic, loc) = located(&s);
+    assert!(periodic, "{}", s["detection"]);
+    let at = loc.unwrap() + zero;
+    assert!(
+        from_crack(at) <= tolerance,
+        "--speed-from-mesh 32 located the crack at {at}°, {:.1}° from its window (tolerance {tolerance:.1}°)",
+        from_crack(at)
+    );
+
+    // ORDER 16 (the first mesh harmonic, ten times weaker): without the
+    // nominal speed the strongest line (order 32) is taken for it, the speed
+    // comes out doubled; with --nominal-samples-per-rev the order-16 line is
+    // tracked, within ±30 % of 16 / 1031 cycles per sample
+    let nominal = 16.0 / (13404.13 / DECIMATION as f64);
+    let band = |s: &serde_json::Value| {
+        (
+            s["order_tracking"]["mesh_frequency_min"].as_f64().unwrap(),
+            s["order_tracking"]["mesh_frequency_max"].as_f64().unwrap(),
+        )
+    };
+    let (s, _) = detect(
+        &rec,
+        &dir.path().join("mesh16"),
+        &[
+            "--column",
+            "acc",
+            "--speed-from-mesh",
+            "16",
+            "--samples-per-rev",
+            M,
+        ],
+    );
+    let (lo, hi) = band(&s);
+    assert!(lo > 1.5 * nominal, "without the nominal speed: {lo}..{hi}");
+    let (s, _) = detect(
+        &rec,
+        &dir.path().join("mesh16n"),
+        &[
+            "--column",
+            "acc",
+            "--speed-from-mesh",
+            "16",
+            "--nominal-samples-per-rev",
+            "1031.087",
+            "--samples-per-rev",
+            M,
+        ],
+    );
+    let (lo, hi) = band(&s);
+    assert!(
+        lo >= 0.7 * nominal && hi <= 1.4 * nominal && lo < 0.85 * nominal,
+        "with the nominal speed: {lo}..{hi} around {nominal}"
+    );
+    assert_eq!(s["order_tracking"]["nominal_samples_per_rev"], 1031.087);
 }
 
 #[test]
@@ -399,6 +498,18 @@ fn outlier_pulses_give_one_warning_and_bad_options_one_sentence() {
             "tachometer column",
         ),
         (vec!["--tach", "acc", "--pulses-per-rev", "0"], "at least 1"),
+        (
+            vec!["--nominal-samples-per-rev", "1000"],
+            "--nominal-samples-per-rev needs --speed-from-mesh",
+        ),
+        (
+            vec!["--speed-from-mesh", "16", "--nominal-samples-per-rev", "0"],
+            "positive number of samples",
+        ),
+        (
+            vec!["--speed-from-mesh", "16", "--nominal-samples-per-rev", "2"],
+            "outside",
+        ),
     ] {
         let mut a = vec!["detect", rec.to_str().unwrap()];
         a.extend(args.iter().copied());

@@ -37,7 +37,12 @@
 //! the mesh harmonic. Short-time FFT with Hann frames of `L` samples (the
 //! power of two nearest `n/16`, 256 to 8192, at most `n`), hop `L/4`; the
 //! strongest line of the frames' mean spectrum (above bin 2) is taken as the
-//! mesh harmonic of the given order, and in every frame its peak is tracked
+//! mesh harmonic of the given order — or, when the nominal speed is given
+//! ([`mesh_speed_track_near`]), the strongest line within ±30 %
+//! ([`NOMINAL_SEARCH_BAND`], rounded to whole bins) of `order` times the
+//! nominal speed, so that a stronger neighbouring harmonic is not taken for
+//! it, and every frame's peak is then kept within that band too — and in
+//! every frame its peak is tracked
 //! within ±25 % (at least 3 bins) of the previous frame's, refined by a
 //! parabola through the log magnitudes of the three bins around it. The
 //! gear speed `f_i / order` (revolutions per sample) at the frame centres is
@@ -317,11 +322,38 @@ pub struct MeshSpeed {
     pub pulse_revs: Vec<f64>,
 }
 
+/// Relative half-width of the band around `order ×` the nominal speed in
+/// which [`mesh_speed_track_near`] looks for the mesh harmonic: the mean
+/// speed may differ from the nominal one by up to 30 %, and the nearest
+/// other mesh harmonics (`order ± order/h` for the `h`-th one, at least 33 %
+/// away up to the third harmonic) stay outside.
+pub const NOMINAL_SEARCH_BAND: f64 = 0.3;
+
 /// Tracks the mesh harmonic of `order` (orders of the monitored gear) in `x`
 /// and integrates it into an angle track (module docs, "Without a
-/// tachometer").
+/// tachometer"), starting from the strongest line of the mean spectrum.
 pub fn mesh_speed_track(x: &[f64], order: f64) -> Result<MeshSpeed, Error> {
+    mesh_speed_track_near(x, order, None)
+}
+
+/// [`mesh_speed_track`] with, when `nominal_rev_per_sample` is given (the
+/// monitored gear's nominal speed in revolutions per sample), the starting
+/// line searched only within ±[`NOMINAL_SEARCH_BAND`] of
+/// `order × nominal_rev_per_sample` cycles per sample.
+pub fn mesh_speed_track_near(
+    x: &[f64],
+    order: f64,
+    nominal_rev_per_sample: Option<f64>,
+) -> Result<MeshSpeed, Error> {
     check_finite(x)?;
+    if let Some(v) = nominal_rev_per_sample {
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "nominal speed",
+                reason: format!("must be a positive number of revolutions per sample, got {v}"),
+            });
+        }
+    }
     if !(order > 0.0 && order.is_finite()) {
         return Err(Error::InvalidParameter {
             name: "order",
@@ -370,9 +402,32 @@ pub fn mesh_speed_track(x: &[f64], order: f64) -> Result<MeshSpeed, Error> {
             *m += v;
         }
     }
-    let start = (3..bins - 1)
+    // the bins searched for the starting line: above bin 2, and with a
+    // nominal speed within the band around the expected mesh frequency
+    let (first, last) = match nominal_rev_per_sample {
+        None => (3, bins - 2),
+        Some(v) => {
+            let f = order * v * frame as f64;
+            let lo = ((f * (1.0 - NOMINAL_SEARCH_BAND)).round() as usize).max(3);
+            let hi = ((f * (1.0 + NOMINAL_SEARCH_BAND)).round() as usize).min(bins - 2);
+            if lo > hi {
+                return Err(Error::InvalidParameter {
+                    name: "nominal speed",
+                    reason: format!(
+                        "puts the mesh harmonic of order {order} at {:.4} cycles per sample, outside the {frame}-sample frames' usable bins 3 to {} (frequencies {:.4} to {:.4})",
+                        order * v,
+                        bins - 2,
+                        3.0 / frame as f64,
+                        (bins - 2) as f64 / frame as f64
+                    ),
+                });
+            }
+            (lo, hi)
+        }
+    };
+    let start = (first..=last)
         .max_by(|&a, &b| mean[a].total_cmp(&mean[b]))
-        .unwrap_or(3);
+        .unwrap_or(first);
     if mean[start] <= 0.0 {
         return Err(Error::ConstantSignal { value: x[0] });
     }
@@ -380,8 +435,13 @@ pub fn mesh_speed_track(x: &[f64], order: f64) -> Result<MeshSpeed, Error> {
     let mut frequency = Vec::with_capacity(frames);
     for s in &spectra {
         let half = (0.25 * prev).max(3.0);
-        let lo = ((prev - half).floor().max(1.0)) as usize;
-        let hi = ((prev + half).ceil() as usize).min(bins - 2);
+        let mut lo = ((prev - half).floor().max(1.0)) as usize;
+        let mut hi = ((prev + half).ceil() as usize).min(bins - 2);
+        if nominal_rev_per_sample.is_some() {
+            // with a nominal speed every frame stays within the band too
+            lo = lo.max(first);
+            hi = hi.min(last).max(lo);
+        }
         let k = (lo..=hi)
             .max_by(|&a, &b| s[a].total_cmp(&s[b]))
             .unwrap_or(lo);
@@ -601,6 +661,35 @@ mod tests {
         }
         assert!(mesh_speed_track(&x[..500], 16.0).is_err());
         assert!(mesh_speed_track(&x, 0.0).is_err());
+    }
+
+    #[test]
+    fn a_nominal_speed_keeps_the_track_off_a_stronger_harmonic() {
+        // the second mesh harmonic (order 32) twice as strong as the first
+        let n = 60_000;
+        let (f0, amp, per) = (1.0 / 2000.0, 0.15, 30_000.0);
+        let angle = |t: f64| f0 * (t + amp * per / (2.0 * PI) * (1.0 - (2.0 * PI * t / per).cos()));
+        let speed = |t: f64| f0 * (1.0 + amp * (2.0 * PI * t / per).sin());
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                let a = angle(i as f64);
+                (2.0 * PI * 16.0 * a).cos() + 2.0 * (2.0 * PI * 32.0 * a).cos()
+            })
+            .collect();
+        // without the nominal speed the strongest line is taken as order 16
+        let wrong = mesh_speed_track(&x, 16.0).unwrap();
+        let c = wrong.centres.len() / 2;
+        let at = wrong.centres[c];
+        assert!((wrong.frequency[c] - 32.0 * speed(at)).abs() < wrong.resolution);
+        // with it (10 % off the true mean) the order-16 line is followed
+        let est = mesh_speed_track_near(&x, 16.0, Some(1.1 * f0)).unwrap();
+        for (c, f) in est.centres.iter().zip(&est.frequency) {
+            let exact = 16.0 * speed(*c);
+            assert!((f - exact).abs() < est.resolution, "{c}: {f} vs {exact}");
+        }
+        assert!(mesh_speed_track_near(&x, 16.0, Some(0.0)).is_err());
+        // a nominal speed whose mesh line falls outside the frames' bins
+        assert!(mesh_speed_track_near(&x, 16.0, Some(0.1)).is_err());
     }
 
     #[test]

@@ -211,6 +211,7 @@ pub fn run(args: BaselineArgs) -> anyhow::Result<()> {
         pulses_per_rev: args.pulses_per_rev,
         gear_ratio: args.gear_ratio,
         speed_from_mesh: args.speed_from_mesh,
+        nominal_samples_per_rev: None,
     };
     if args.pulses_per_rev.is_some() && args.tach.is_none() {
         bail!("--pulses-per-rev needs --tach COLUMN");
