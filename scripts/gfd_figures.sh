@@ -12,10 +12,18 @@
 #      16-colour PNG (Pillow, under $PYTHON, default the test venv's) as
 #      docs/figures/gfd-{healthy,broken}-load<L>-<channel>.png, each checked
 #      to be under 200 kB; the runs and their logs stay in $OUT.
+#   4. a per-channel table of each recording (damage index and level-0 rank
+#      per window, windows whose once-per-revolution test passed, verdict,
+#      run time) from the channels' summary.json, printed and written to
+#      $OUT/<stem>-channels.md.
 # Usage: scripts/gfd_figures.sh [DATA_DIR] [LOAD]
 #   DATA_DIR defaults to /work/shared/data/gfd, LOAD to 40.
 #   GEARSCOPE (default: release/gearscope under $CARGO_TARGET_DIR, else target/) and OUT (default: a
-#   temporary directory) may be set in the environment.
+#   temporary directory) may be set in the environment; also JOBS=2 (run the
+#   healthy and the broken recording's detect at the same time; default 1,
+#   one after the other) and REUSE=1 (keep a recording's finished run, i.e.
+#   an existing $OUT/<stem>/summary.json, and only redo the figures and the
+#   table).
 set -euo pipefail
 
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -26,6 +34,12 @@ out="${OUT:-$(mktemp -d)}"
 figs="$here/docs/figures"
 python="${PYTHON:-$here/.venv/bin/python}"
 [ -x "$python" ] || python=python3
+jobs="${JOBS:-1}"
+reuse="${REUSE:-0}"
+if ! "$python" -c 'import PIL' 2>/dev/null; then
+    echo "$python has no Pillow (needed for the 16-colour figures); set PYTHON to one that has" >&2
+    exit 1
+fi
 mkdir -p "$figs" "$out"
 
 if [ ! -x "$gs" ]; then
@@ -46,13 +60,44 @@ if [ "$n" -eq 0 ]; then
     exit 1
 fi
 
-for pair in "healthy:h30hz$load" "broken:b30hz$load"; do
-    label="${pair%%:*}"
+pairs=("healthy:h30hz$load" "broken:b30hz$load")
+for pair in "${pairs[@]}"; do
     stem="${pair#*:}"
-    rec="$data/$stem.csv.gz"
+    [ -f "$data/$stem.csv.gz" ] || { echo "no recording $data/$stem.csv.gz" >&2; exit 1; }
+done
+
+# every channel's mrDMD of one recording, its log and time in $out/<stem>.log
+run_detect() {
+    local stem="$1"
+    local rec="$data/$stem.csv.gz"
+    if [ "$reuse" = 1 ] && [ -f "$out/$stem/summary.json" ]; then
+        echo "== reusing the finished run $out/$stem"
+        return 0
+    fi
     echo "== detect --preset gfd-30hz --channels all on $rec"
     /usr/bin/time -v "$gs" detect "$rec" --preset gfd-30hz --channels all --out "$out/$stem" \
         2> >(tee "$out/$stem.log" >&2)
+}
+
+if [ "$jobs" -ge 2 ]; then
+    pids=()
+    for pair in "${pairs[@]}"; do
+        run_detect "${pair#*:}" &
+        pids+=("$!")
+    done
+    for pid in "${pids[@]}"; do
+        wait "$pid"
+    done
+else
+    for pair in "${pairs[@]}"; do
+        run_detect "${pair#*:}"
+    done
+fi
+
+for pair in "${pairs[@]}"; do
+    label="${pair%%:*}"
+    stem="${pair#*:}"
+    [ -f "$out/$stem/summary.json" ] || { echo "the run $out/$stem did not finish" >&2; exit 1; }
     for dir in "$out/$stem"/*/; do
         ch="$(basename "$dir")"
         src="$dir/window-000/amplitude.png"
@@ -67,5 +112,23 @@ for pair in "healthy:h30hz$load" "broken:b30hz$load"; do
         fi
         echo "wrote $dst ($size bytes)"
     done
+    # the per-channel table, as the run wrote it
+    "$python" - "$out/$stem" "$stem" <<'PY' | tee "$out/$stem-channels.md"
+import json, pathlib, sys
+root, stem = pathlib.Path(sys.argv[1]), sys.argv[2]
+top = json.loads((root / "summary.json").read_text())
+print(f"| `{stem}` channel | damage index per window | level-0 rank per window | once-per-revolution test passed | channel verdict | run time (wall) |")
+print("|---|---|---|---|---|---|")
+for d in sorted(p for p in root.iterdir() if p.is_dir()):
+    s = json.loads((d / "summary.json").read_text())
+    w = s["windows"]
+    idx = ", ".join(f"{x['damage_index']:.1f}" for x in w)
+    rank = ", ".join(str(x["levels"][0]["rank"]) for x in w)
+    per = sum(1 for x in w if x["detection"].get("periodic"))
+    t = s.get("run_time_seconds_total")
+    t = f"{t:.0f} s" if isinstance(t, (int, float)) else "?"
+    print(f"| `{d.name}` | {idx} | {rank} | {per} of {len(w)} windows | {s['verdict']} | {t} |")
+print(f"\ncombined verdict of `{stem}`: {top.get('verdict')}")
+PY
 done
 echo "runs and logs in $out"
