@@ -56,6 +56,11 @@ fn atilde_by_shift(v: &Mat<f64>, sigma: &[f64], g_last: &Mat<f64>) -> Mat<f64> {
     })
 }
 
+/// Columns of `V Σ⁻¹` per block of the projections `(V Σ⁻¹)ᵀ G (V Σ⁻¹)`
+/// of [`solve_by_gram`] (bounds the `N × b` FFT coefficients: 0.5 GB less
+/// than all `r` columns at once at paper scale).
+const PROJECTION_BLOCK: usize = 512;
+
 /// `v ↦ XᵀX v` of one bin by FFT products.
 struct BinOperator<'a> {
     ops: &'a HankelOps,
@@ -316,9 +321,23 @@ pub(super) fn solve_by_gram(
     };
     // V Σ⁻¹
     let vs = Mat::from_fn(nx, r, |i, k| v[(i, k)] / sigma[k]);
+    // `(V Σ⁻¹)ᵀ G_ab (V Σ⁻¹)` a block of columns at a time: the FFT
+    // products' coefficients, results and embedding are `N × b` each, not
+    // `N × r` (at paper scale 0.6 GB less at the peak of a deflated fit)
+    let projected = |a: usize, b: usize| -> Mat<f64> {
+        let mut out = Mat::<f64>::zeros(r, r);
+        for j0 in (0..r).step_by(PROJECTION_BLOCK) {
+            let cols = PROJECTION_BLOCK.min(r - j0);
+            let block = vs.as_ref().subcols(j0, cols).to_owned();
+            let g_block = apply(a, b, &block);
+            out.as_mut()
+                .subcols_mut(j0, cols)
+                .copy_from(vs.transpose() * &g_block);
+        }
+        out
+    };
     let atilde: Mat<f64> = if use_operator || exact_modes {
-        let gxy_vs = apply(0, 1, &vs);
-        vs.transpose() * &gxy_vs
+        projected(0, 1)
     } else {
         atilde_by_shift(&v, &sigma, &apply(0, 1, &unit_column(nx, nx - 1)))
     };
@@ -329,10 +348,7 @@ pub(super) fn solve_by_gram(
     //    eigenvectors of XᵀX), BᵀB = I. Exact: B = Ȳ V Σ⁻¹. Either way
     //    Bᵀx₀ = Σ⁻¹ Vᵀ (column 0 of XᵀX or of ȲᵀX).
     let c0 = basis_column(options.dmd.modes);
-    let sb = exact_modes.then(|| {
-        let gyy_vs = apply(1, 1, &vs);
-        vs.transpose() * &gyy_vs
-    });
+    let sb = exact_modes.then(|| projected(1, 1));
     let gx0 = apply(c0, 0, &unit_column(nx, 0));
     let bx: Vec<f64> = (0..r)
         .map(|k| (0..nx).map(|i| vs[(i, k)] * gx0[(i, 0)]).sum())
