@@ -716,6 +716,29 @@ fn row_side_bins_match_dense() {
     }
 }
 
+/// The dense engine's decomposition and how far a `10⁻¹⁵` relative
+/// perturbation of the input moves its `r_0` (relative L2): cases above
+/// `10⁻⁷` have no reproducible answer to compare against.
+fn dense_and_its_sensitivity(
+    y: &[f64],
+    d: usize,
+    opts: &MrdmdOptions,
+) -> (mrdmd::Decomposition, f64) {
+    let a = DenseEngine
+        .decompose(y, d, opts, &Request::default())
+        .unwrap();
+    let nudged: Vec<f64> = y
+        .iter()
+        .enumerate()
+        .map(|(i, v)| v * (1.0 + 1e-15 * (((i * 7919) % 13) as f64 - 6.0) / 6.0))
+        .collect();
+    let b = DenseEngine
+        .decompose(&nudged, d, opts, &Request::default())
+        .unwrap();
+    let sensitivity = rel_l2(b.residual(0).unwrap(), a.residual(0).unwrap());
+    (a, sensitivity)
+}
+
 /// Where the Gram's eigenvalues do not resolve the optimal hard threshold
 /// (strong tones over a faint, wide noise floor: the median singular value
 /// lies within the Gram's error `δ` of many others), the hankel engine
@@ -737,18 +760,7 @@ fn deflated_gram_fits_match_dense() {
         for modes in [ModeKind::Projected, ModeKind::Exact] {
             let opts = options(Rank::OptimalHardThreshold, modes, 4);
             let what = format!("two tones n={n} d={d} noise {noise:.0e} offset {offset} {modes:?}");
-            let a = DenseEngine
-                .decompose(&y, d, &opts, &Request::default())
-                .unwrap();
-            let nudged: Vec<f64> = y
-                .iter()
-                .enumerate()
-                .map(|(i, v)| v * (1.0 + 1e-15 * (((i * 7919) % 13) as f64 - 6.0) / 6.0))
-                .collect();
-            let b = DenseEngine
-                .decompose(&nudged, d, &opts, &Request::default())
-                .unwrap();
-            let sensitivity = rel_l2(b.residual(0).unwrap(), a.residual(0).unwrap());
+            let (_, sensitivity) = dense_and_its_sensitivity(&y, d, &opts);
             if sensitivity > 1e-7 {
                 eprintln!("{what}: not compared (dense self-sensitivity {sensitivity:.1e})");
                 continue;
@@ -917,18 +929,8 @@ fn tone_at_the_boundary(n: usize, d: usize, eta: f64, amplitude: f64, seed: u64)
 /// and whether every bin's slow-mode count and `r_0` (to 10⁻⁶) agree.
 fn near_boundary_case(y: &[f64], d: usize, modes: ModeKind) -> Option<(Vec<String>, bool, f64)> {
     let opts = options(Rank::OptimalHardThreshold, modes, 3);
-    let a = DenseEngine
-        .decompose(y, d, &opts, &Request::default())
-        .unwrap();
-    let nudged: Vec<f64> = y
-        .iter()
-        .enumerate()
-        .map(|(i, v)| v * (1.0 + 1e-15 * (((i * 7919) % 13) as f64 - 6.0) / 6.0))
-        .collect();
-    let b = DenseEngine
-        .decompose(&nudged, d, &opts, &Request::default())
-        .unwrap();
-    if rel_l2(b.residual(0).unwrap(), a.residual(0).unwrap()) > 1e-7 {
+    let (a, sensitivity) = dense_and_its_sensitivity(y, d, &opts);
+    if sensitivity > 1e-7 {
         return None;
     }
     let h = HankelEngine::default()
