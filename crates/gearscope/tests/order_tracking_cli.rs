@@ -303,7 +303,7 @@ fn a_turbulent_speed_crack_is_located_with_the_tachometer() {
         from_crack(with_tach) <= 2.0,
         "with --tach located at {with_tach}°"
     );
-    let (s, _) = detect(
+    let s = detect(
         &rec,
         &dir.path().join("plain"),
         &["--column", "acc", "--samples-per-rev", "1031"],
@@ -374,7 +374,7 @@ fn speed_from_mesh_locates_the_drifting_crack_within_its_angle_uncertainty() {
             s["order_tracking"]["mesh_frequency_max"].as_f64().unwrap(),
         )
     };
-    let (s, _) = detect(
+    let s = detect(
         &rec,
         &dir.path().join("mesh16"),
         &[
@@ -388,7 +388,7 @@ fn speed_from_mesh_locates_the_drifting_crack_within_its_angle_uncertainty() {
     );
     let (lo, hi) = band(&s);
     assert!(lo > 1.5 * nominal, "without the nominal speed: {lo}..{hi}");
-    let (s, _) = detect(
+    let s = detect(
         &rec,
         &dir.path().join("mesh16n"),
         &[
