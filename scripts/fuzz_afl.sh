@@ -74,15 +74,32 @@ echo "afl $target: $(ls "$seeds/$target" | wc -l) seeds in $seeds/$target"
 
 # 3. the run: a 2-s hang limit (the proptest harness's), 2 GiB of memory
 # (an allocation sized by a damaged header aborts: a crash), no core binding
-# (the machine is shared), no UI
+# (the machine is shared), no UI. Every dependency is instrumented, so the
+# binary has about 406 000 edges, more than afl-fuzz's default coverage map:
+# without AFL_MAP_SIZE set to the binary's own figure afl-fuzz aborts at
+# start-up ("fuzzing target reports that the required size is very large").
+# No AFL_SKIP_BIN_CHECK: that check is where afl-fuzz finds the persistent
+# and deferred-forkserver markers of `afl::fuzz!`; skipped, the runtime
+# starts the forkserver before main, the harness's __afl_manual_init then
+# sees AFL_DISABLE_LLVM_INSTRUMENTATION and leaves persistent mode, and every
+# seed times out in the dry run.
 out="$afl/out/$target"
 rm -rf "$out"
+# afl-fuzz makes -o itself but not its parent
+mkdir -p "$afl/out"
+# (the binary prints its map size and exits with status 255)
+map_size=$(AFL_DUMP_MAP_SIZE=1 "$afl/release/$target" || true)
+if ! [[ "$map_size" =~ ^[0-9]+$ ]]; then
+  echo "$afl/release/$target did not report its coverage map size (got: $map_size)" >&2
+  exit 2
+fi
 start=$(date +%s)
 AFL_NO_UI=1 AFL_SKIP_CPUFREQ=1 AFL_NO_AFFINITY=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1 \
-  AFL_SKIP_BIN_CHECK=1 \
+  AFL_MAP_SIZE="$map_size" \
   nice -n 10 cargo afl fuzz -V "$seconds" -t 2000 -m 2048 -i "$seeds/$target" -o "$out" \
   -- "$afl/release/$target" >"$afl/$target.log" 2>&1 || {
-  tail -30 "$afl/$target.log"
+  # afl-fuzz's reason (a line with ABORT or ERROR) comes before its banner
+  grep -E 'PROGRAM ABORT|SYSTEM ERROR|Location|OS message' "$afl/$target.log" || tail -30 "$afl/$target.log"
   echo "afl-fuzz failed (log: $afl/$target.log)" >&2
   exit 2
 }

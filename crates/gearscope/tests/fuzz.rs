@@ -2289,7 +2289,7 @@ fn regression_npy_shape_product_overflows() {
     let msg = rejection(run_npy, &bytes);
     assert_eq!(
         msg,
-        "x.npy is not a readable NPY file: its shape [4294967296, 4294967296] does not match the 0 values it holds"
+        "x.npy is not a readable NPY file: its shape [4294967296, 4294967296] is too large (its non-zero dimensions multiply beyond 2^64)"
     );
     let bytes = npy_raw(
         1,
@@ -2297,10 +2297,16 @@ fn regression_npy_shape_product_overflows() {
         &[],
     );
     let msg = rejection(run_npy, &bytes);
-    assert!(
-        msg.contains("more records than any file holds") || msg.contains("must be 1-D"),
-        "{msg}"
+    assert!(msg.contains("is too large"), "{msg}");
+    // a zero dimension makes the product 0, but npyz's strides (C order:
+    // from the last axis) still multiply 2^32 by 2^32
+    let bytes = npy_raw(
+        1,
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (0, 4294967296, 4294967296), }",
+        &[],
     );
+    let msg = rejection(run_npy, &bytes);
+    assert!(msg.contains("is too large"), "{msg}");
     let bytes = npy_raw(
         1,
         "{'descr': [('t', '<f8'), ('acc', '<f8')], 'fortran_order': False, 'shape': (2305843009213693952,), }",
@@ -2308,6 +2314,114 @@ fn regression_npy_shape_product_overflows() {
     );
     let msg = rejection(run_npy, &bytes);
     assert!(msg.contains("more records than any file holds"), "{msg}");
+}
+
+/// npy: the AFL++ build (every crate with overflow checks, as in a debug
+/// build) panicked inside npyz on the shapes above, before gearscope's own
+/// check: npyz multiplies the dimensions unchecked, which a release build
+/// wraps. Two of the proptest seeds crashed it (the AFL++ dry run of `npy`).
+#[test]
+fn regression_npy_shape_overflow_is_refused_before_npyz() {
+    for shape in [
+        "(4294967296, 4294967296)",
+        "(0, 4294967296, 4294967296)",
+        "[4294967296, 4294967297]",
+    ] {
+        for version in [1, 2, 3] {
+            let header = format!("{{'descr': '<f8', 'fortran_order': True, 'shape': {shape}, }}");
+            let msg = rejection(run_npy, &npy_raw(version, &header, &[0; 8]));
+            assert!(msg.contains("is too large"), "{shape} v{version}: {msg}");
+        }
+    }
+    // a repeated key: npyz keeps the last one, and so does the check
+    let header = "{'descr': '<f8', 'fortran_order': False, 'shape': (4294967296, 4294967296), 'shape': (2,), }";
+    run_npy(
+        &npy_raw(1, header, &[0; 16]),
+        tempfile::tempdir().unwrap().path(),
+    )
+    .unwrap();
+}
+
+/// npy: a header opening many `{` (AFL++, `npy` and `text`, 4 and 5 hangs
+/// in 60 s each; the `text` ones were NPY files too) ran for minutes:
+/// npyz's header parser, `py_literal`'s PEG grammar, parses a nested value
+/// again for each alternative of each bracket around it when it fails,
+/// three times per `{`, so 14 took 36 s and 16 took 424 s in a release
+/// build. The header's nesting is now bounded before npyz reads it (and its
+/// length, by NumPy's own 10 000 bytes).
+#[test]
+fn regression_npy_header_nesting() {
+    let found: String = [
+        "934e554d5059010088007b7b7b7b7b7b7b7b7b7b7b7b7b7b7b7b7b7b7b276465736372273a20273c6638272c2027666f",
+        "727472616e5f6f72646572273a2046616c73652c20277368617065273a202832342c20292c207d202020202020202020",
+        "202020202020202020202020202020202020202020202020202001202020202020202020202020202020202020202020",
+        "200a333333333333d33f7715f3d4eeaacf3ff0054b74e8aede3f0d8fbf16fccfe53fee0c098f54edea3f8c4111fe145e",
+        "ee3f8b6d2c9b7aebef404682b118d07cef3f46b4d1eaf618ed3fa9e3d0c2f9e5e83fb1cacf0daf26e33ffb83c139226d",
+        "d83f5bd5b66d381010101010101010101010101010ed47efbf60e4f8ce101010101010101010c23f8ca46424adb2bbbf",
+        "1f62ba7e3b73d6bf210675f63a4ae2bfae1edcddb937e8bf7083fbb8c0a3ecbf8040c73d101010101010101034faefbf",
+        "3399e0f581afeebfa38dd500407cebbf57b00a4ec993e6bf2f36e37bd243e0bf",
+    ]
+    .concat();
+    let found: Vec<u8> = (0..found.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&found[i..i + 2], 16).unwrap())
+        .collect();
+    for run in [run_npy as Run, run_text] {
+        let msg = rejection(run, &found);
+        assert!(msg.contains("nests brackets too deeply"), "{msg}");
+    }
+    // deep lists and sets, balanced or not, and braces after a string
+    // that holds a quote inside `\N{...}` (the parser reads on past it)
+    for header in [
+        format!("{}'descr': '<f8', 'shape': (24, ), }}", "{".repeat(16)),
+        format!("{{'descr': {}'<f8'{}, }}", "[".repeat(24), "]".repeat(24)),
+        format!(
+            "{{'descr': '<f8', 'n': '\\N{{'}}', 'x': {}1{}, }}",
+            "{".repeat(16),
+            "}".repeat(16)
+        ),
+        format!(
+            "{{'descr': '<f8', 'n': '\\\r\n', 'x': {}, }}",
+            "{".repeat(16)
+        ),
+    ] {
+        let msg = rejection(run_npy, &npy_raw(1, &header, &[0; 8]));
+        assert!(
+            msg.contains("nests brackets too deeply"),
+            "{header:?}: {msg}"
+        );
+    }
+    // the most nesting allowed, `{[[` (3·2·2 = 12), failing after a
+    // 10 000-byte header: still quick (`rejection` allows 1 s)
+    let header = format!("{{[[{}", "1,".repeat(4_960));
+    let msg = rejection(run_npy, &npy_raw(2, &header, &[]));
+    assert!(msg.contains("bad header"), "{msg}");
+    // a header longer than NumPy reads
+    let header = format!(
+        "{{'descr': '<f8', 'fortran_order': False, 'shape': (2,), }}{}",
+        " ".repeat(10_000)
+    );
+    let msg = rejection(run_npy, &npy_raw(2, &header, &[0; 16]));
+    assert!(
+        msg.contains("more than the 10000 NumPy itself reads"),
+        "{msg}"
+    );
+    // brackets inside strings do not count: a field named with 24 of them
+    let scratch = tempfile::tempdir().unwrap();
+    let name = "{[".repeat(12);
+    let header = format!(
+        "{{'descr': [('t', '<f8'), ('{name}', '<f8')], 'fortran_order': False, 'shape': (3,), }}"
+    );
+    let data: Vec<u8> = (0..6).flat_map(|k| f64::from(k).to_le_bytes()).collect();
+    run_npy(&npy_raw(1, &header, &data), scratch.path()).unwrap();
+    // a nested structured dtype gets past the bound to the reader's own
+    // message
+    let header = "{'descr': [('t', '<f8'), ('a', [('b', '<f8', (2,))])], 'fortran_order': False, 'shape': (3,), }";
+    let msg = rejection(run_npy, &npy_raw(1, header, &[0; 72]));
+    assert!(
+        msg.contains("every field must be a float or integer scalar"),
+        "{msg}"
+    );
 }
 
 /// calibration JSON: `max_level` 18446744073709551615 in the configuration

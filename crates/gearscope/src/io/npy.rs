@@ -18,13 +18,14 @@ pub(super) fn read_npy(path: &Path, bytes: &[u8]) -> Result<Table, IoError> {
         format: Format::Npy,
         reason,
     };
+    // what npyz's header parsing cannot survive is refused before it
+    // runs (the header's size and nesting, a shape beyond u64)
+    if let Some(reason) = header_defect(bytes) {
+        return Err(malformed(reason));
+    }
     // npyz's parse errors span several lines (a caret under the header
     // text): the first one says what is wrong
-    let npy = npyz::NpyFile::new(bytes).map_err(|e| {
-        let e = e.to_string();
-        let first = e.lines().next().unwrap_or("").trim();
-        malformed(format!("bad header ({})", shown_max(first, 120)))
-    })?;
+    let npy = npyz::NpyFile::new(bytes).map_err(|e| malformed(bad_header(&e.to_string())))?;
     let shape: Vec<u64> = npy.shape().to_vec();
     let order = npy.order();
     let ts = match npy.dtype() {
@@ -182,6 +183,176 @@ fn decode_npy_scalar(ts: &npyz::TypeStr, b: &[u8]) -> Option<f64> {
         (TypeChar::Uint, 8) => u64::from_le_bytes(buf) as f64,
         _ => return None,
     })
+}
+
+/// The reason for a header npyz (or `py_literal` for it) could not parse:
+/// its error's first line (the rest is a caret diagram of the header).
+fn bad_header(error: &str) -> String {
+    let first = error.lines().next().unwrap_or("").trim();
+    format!("bad header ({})", shown_max(first, 120))
+}
+
+/// The longest header read, in bytes: NumPy's own limit (`np.load`'s
+/// `max_header_size`, 10 000 since NumPy 1.24; a longer one needs
+/// `allow_pickle=True`). `np.save` writes a few hundred bytes.
+const MAX_HEADER: usize = 10_000;
+
+/// The most work a header's brackets may imply for npyz's parser
+/// (`py_literal`, a PEG grammar without memoisation): when a nested value
+/// fails to parse, a `{` parses it again as each of its three alternatives
+/// (the dict's repeated and optional element, the set), a `[` twice (the
+/// list's repeated and optional element), a `(` once, so a failure k levels
+/// deep costs the product of those factors. Fourteen `{` took 36 s and
+/// sixteen 424 s (release build), a hang found by AFL++. A failing header
+/// of 10 000 bytes takes about 8 ms per unit of cost (`{{[[[`, 72: 0.55 s).
+/// The header of `np.save` is a dict holding a list of tuples with shape
+/// tuples, `{[((`, 3·2·1·1 = 6; a nested structured dtype (which the reader
+/// refuses with its own message) `{[([((`, 12.
+const MAX_NESTING_COST: u64 = 12;
+
+/// Why npyz cannot be given this NPY header, or `None` when it can (or
+/// when the header is not one npyz reads: npyz then says why). The header is
+/// located as npyz locates it (the magic, versions 1.0 to 3.0, the length
+/// field, UTF-8 text); it is refused when it is longer than [`MAX_HEADER`],
+/// when its nesting costs more than [`MAX_NESTING_COST`], when it is not a
+/// Python literal (npyz's message), or when the non-zero
+/// dimensions of its shape multiply beyond u64: npyz multiplies them
+/// unchecked (the element count and the strides), which panics in a build
+/// with overflow checks (a debug build, the AFL++ fuzz build) and wraps in a
+/// release one. Any partial product npyz forms is 0 or a product of some
+/// non-zero dimensions, so this product bounds them all.
+fn header_defect(bytes: &[u8]) -> Option<String> {
+    use py_literal::Value;
+    let rest = bytes.strip_prefix(b"\x93NUMPY")?;
+    let (len, rest) = match rest {
+        [1, 0, rest @ ..] => {
+            let (n, rest) = rest.split_first_chunk::<2>()?;
+            (usize::from(u16::from_le_bytes(*n)), rest)
+        }
+        [2 | 3, 0, rest @ ..] => {
+            let (n, rest) = rest.split_first_chunk::<4>()?;
+            (usize::try_from(u32::from_le_bytes(*n)).ok()?, rest)
+        }
+        _ => return None,
+    };
+    if len > MAX_HEADER {
+        return Some(format!(
+            "its header is {len} bytes long, more than the {MAX_HEADER} NumPy itself reads"
+        ));
+    }
+    let text = rest.get(..len)?;
+    let text = text.strip_suffix(b"\n").unwrap_or(text);
+    let text = std::str::from_utf8(text).ok()?;
+    let cost = nesting_cost(text);
+    if cost > MAX_NESTING_COST {
+        return Some(format!(
+            "its header nests brackets too deeply to be an array description (nesting cost {cost}, at most {MAX_NESTING_COST})"
+        ));
+    }
+    // parsed here once, npyz parsing it again only when it parses: a
+    // failing parse is the slow one, and its message is npyz's
+    let value = match text.parse::<Value>() {
+        Ok(value) => value,
+        Err(e) => {
+            return Some(bad_header(&format!(
+                "could not parse Python expression: {e}"
+            )))
+        }
+    };
+    let Value::Dict(dict) = value else {
+        return None;
+    };
+    // npyz collects the keys into a map: a repeated key's last value counts
+    let (_, dims) = dict
+        .iter()
+        .rev()
+        .find(|(k, _)| matches!(k, Value::String(k) if k == "shape"))?;
+    let (Value::Tuple(dims) | Value::List(dims)) = dims else {
+        return None;
+    };
+    let shape = dims
+        .iter()
+        .map(|d| match d {
+            Value::Integer(i) => u64::try_from(i).ok(),
+            _ => None,
+        })
+        .collect::<Option<Vec<u64>>>()?;
+    let fits = shape
+        .iter()
+        .filter(|&&d| d != 0)
+        .try_fold(1u64, |acc, &d| acc.checked_mul(d))
+        .is_some();
+    (!fits).then(|| {
+        format!("its shape {shape:?} is too large (its non-zero dimensions multiply beyond 2^64)")
+    })
+}
+
+/// The largest product of the bracket factors ([`MAX_NESTING_COST`]) over
+/// the open brackets at any point of a header, outside its string literals
+/// as `py_literal` reads them: a quote opens a string the same quote closes
+/// (a triple quote is an empty string and a quote: `py_literal` tries the
+/// short string first), a backslash escapes the next character, a line
+/// break after it too, and `\N{…}` up to its brace. The scan stops where
+/// the parser cannot go on: a line break inside a string, a closing bracket
+/// with none open. Saturates at `u64::MAX`.
+fn nesting_cost(text: &str) -> u64 {
+    let b = text.as_bytes();
+    // where `\N{` may still find its brace (a linear scan however many)
+    let last_brace = text.rfind('}');
+    let mut stack: Vec<u64> = Vec::new();
+    let mut cost = 1u64;
+    let mut worst = 1u64;
+    let mut i = 0;
+    while i < b.len() {
+        match b[i] {
+            c @ (b'{' | b'[' | b'(') => {
+                let factor = match c {
+                    b'{' => 3,
+                    b'[' => 2,
+                    _ => 1,
+                };
+                stack.push(cost);
+                cost = cost.saturating_mul(factor);
+                worst = worst.max(cost);
+            }
+            b'}' | b']' | b')' => match stack.pop() {
+                Some(outer) => cost = outer,
+                None => break,
+            },
+            q @ (b'\'' | b'"') => {
+                // the string's body, up to its closing quote
+                i += 1;
+                loop {
+                    match b.get(i) {
+                        None | Some(b'\n' | b'\r') => return worst,
+                        Some(&c) if c == q => break,
+                        Some(b'\\') => {
+                            i += 1;
+                            match b.get(i) {
+                                None => return worst,
+                                Some(b'\r') if b.get(i + 1) == Some(&b'\n') => i += 1,
+                                // `\N{name}` up to the next brace (the
+                                // name may hold quotes), `\N` alone
+                                // when no brace follows
+                                Some(b'N')
+                                    if b.get(i + 1) == Some(&b'{')
+                                        && last_brace.is_some_and(|l| l > i) =>
+                                {
+                                    i += text[i..].find('}').unwrap_or(0);
+                                }
+                                Some(_) => {}
+                            }
+                        }
+                        Some(_) => {}
+                    }
+                    i += 1;
+                }
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    worst
 }
 
 /// A 1-D structured NPY array of numeric fields: one named column per field
