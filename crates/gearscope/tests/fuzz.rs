@@ -2589,3 +2589,213 @@ fn regression_mat_sub_element_size_beyond_the_file() {
         .collect();
     rejection(run_mat, &found);
 }
+
+/// The bytes of a hex dump split into lines (an input a fuzzer found).
+fn unhex(lines: &[&str]) -> Vec<u8> {
+    let h = lines.concat();
+    (0..h.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&h[i..i + 2], 16).unwrap())
+        .collect()
+}
+
+/// mat: matfile multiplies a numeric matrix's dimensions as i32 (12 AFL++
+/// crashes in 60 s, `attempt to multiply with overflow`; a release build
+/// wraps). And dimensions [-1, -1] over one element, which matfile reads as
+/// [2^64 - 1, 2^64 - 1], made the element count's product wrap to 1 in a
+/// release build too: a capacity-overflow panic building the columns
+/// (found reading the AFL++ crash). Negative dimensions and ones that
+/// multiply beyond i32 are refused before matfile; the element count's
+/// product is checked.
+#[test]
+fn regression_mat_dimensions_beyond_i32() {
+    let found = unhex(&[
+        "4d41544c414209392c31095342542e666f71632d096c70776c6a636709666e097a7963096e66616b6a64697062096169",
+        "7668096b62786b7909090909090909090909090909090909090909090909090909090909090909090909090909090909",
+        "0909090909090909090909090909090909090909010101010000000001004d490000000e000000f80000000600000008",
+        "0000000600000000000000050000000801010018010101000000000100000003656466000000000000010007000000c0",
+        "3fac3839353932393db0d591ab8c0a7a3ea1d1976d4a1a8f3f9ab08309c0f00a3b959258f02013913e915e0b810e42f3",
+        "3f909475e42c6ef440907caf07cefd424092078995aecb413d979a86bdaf9cd63a9c24d00ab0b5ce3da76c2a37befc84",
+        "40bd0f3675c9aa5ec0c4cdd22364dbf3c0a973407cc56400c09d504089721926c09732c6a2a301d1c093dcbfc784fc67",
+        "c09048923bb83c01c0908539a1879b5fc091d0fe8a9fe637c0947c6331aaf2dcc099ecb64e0dcf48c09f41ad7d9c342b",
+    ]);
+    let msg = rejection(run_mat, &found);
+    assert!(msg.contains("which multiply beyond 2^31 - 1"), "{msg}");
+    for (dims, says) in [
+        (&[-1, -1][..], "declares a negative dimension ([-1, -1])"),
+        (&[-1, -1, 1], "declares a negative dimension"),
+        (
+            &[65536, 65537],
+            "declares the dimensions [65536, 65537], which multiply beyond 2^31 - 1",
+        ),
+        // matfile multiplies from the first: 2^20 · 2^20 overflows before the 0
+        (&[1 << 20, 1 << 20, 0], "which multiply beyond"),
+    ] {
+        for big in [false, true] {
+            let m = mat5_matrix(
+                big,
+                6,
+                dims,
+                b"acc",
+                9,
+                &mat5_doubles(big, &[1.0]),
+                None,
+                None,
+            );
+            for file in [
+                [mat5_header(big), m.clone()].concat(),
+                [mat5_header(big), mat5_compressed(big, &m)].concat(),
+            ] {
+                let msg = rejection(run_mat, &file);
+                assert!(msg.contains(says), "{dims:?} big {big}: {msg}");
+            }
+        }
+    }
+    // a zero first: the product is 0 whatever follows, as matfile finds
+    let m = mat5_matrix(false, 6, &[0, 1 << 20, 1 << 20], b"acc", 9, &[], None, None);
+    let msg = rejection(run_mat, &[mat5_header(false), m].concat());
+    assert!(!msg.contains("multiply beyond"), "{msg}");
+}
+
+/// tdms: tdms-rs allocates each length it reads (object path, raw data
+/// index, property name and string) before reading it: a damaged length
+/// was up to 4 GiB for a 344-byte file (AFL++, 11 crashes in 60 s under a
+/// 2 GiB limit), and it adds and multiplies offsets and value counts
+/// unchecked (1 crash: `attempt to multiply with overflow`). The segments
+/// are walked first: the file is cut before a segment whose length runs
+/// past its end (where tdms-rs stopped anyway, after the allocation), and a
+/// segment whose offsets overflow is refused. (Without a memory limit a
+/// 4 GiB zeroed allocation succeeds lazily, so the found input passes
+/// unfixed too; under `ulimit -v 2097152`, AFL++'s `-m 2048`, it aborted.)
+#[test]
+fn regression_tdms_lengths_beyond_the_file() {
+    let scratch = tempfile::tempdir().unwrap();
+    let found = unhex(&[
+        "5444536d0e000000691200003c010000000000007c0000000000000003000001000000002fffffffff01000000040000",
+        "006e616d6520000000090000006765617273636f7065040000002f276727ffffffff000000000a0000002f2767272f27",
+        "61636327140000000a000000010000001800000000000000010000000c00000077665f696e6372656d656e740a000000",
+        "000000000000e03f333333333333d33f7715f3d4eeaacf3ff0054b74e8aede3f0d8fbf16fccfe53fee0c098f54edea3f",
+        "8c4111fe145eee3f8b6d2c9b7aebef3f4682b118d07cef3f46b4d1eaf618ed3fa9e3d0c2f9e5e83fb1cacf0daf26e33f",
+        "fb83c139226dd83f5bd5b66d3810c23f8ca46424adb2bbbf1f62ba7e3b73d6bf210675f63a4ae2bfae1edcddb937e8bf",
+        "7083fbb8c0a3ecbf8040c73ded47efbf60e4f8de34faefbf3399e0f581afeebfa38dd530647cebbf57b00a4ec993e6bf",
+        "2f36e37bd243e0bf",
+    ]);
+    let t0 = Instant::now();
+    if let Err((msg, path)) = run_tdms(&found, scratch.path()) {
+        one_sentence(&msg, &path).unwrap();
+    }
+    assert!(t0.elapsed() < Duration::from_secs(1));
+    let found = unhex(&[
+        "5444536d0e000000691200003c010000000000007c0000000000000003000000010000002fffffffff01000000040000",
+        "006e616d6520000000090000006765617273636f7065040000002f276727ffffffff000000000a0000002f2767272f27",
+        "61636327130100000a000000010041414141414141414141414141414141414141414141414141414141414141414141",
+        "414141414141414141414141414141414141414141414141414141414141414141414141414141414141414141414141",
+        "414141414141414141414141414141414141414141414141414141414141414141414141414141414141414141414141",
+        "414141414141414141414141414141414141414141414141414141414141414141414141414141414141414141414141",
+        "414141414141414141414141414141414141414141414141414141414141414141414141414141414141414141414141",
+        "414141414141414141414141414141414141414141414141414141414100001701000000000000010000000c00000077",
+        "665f696e6372656d656e740a000000000000000000e03f333333333333d33f7715f3d4eeaacf3ff0054b74e8aede3f0d",
+        "8fbf16fccfe53fee0c098f54edea3f8c4111fe145eee3f8b6d2c9b7aebef3f4682b118d07cef3f46b4d1eaf618ed3fa9",
+        "e3d0c2f9e5e83fb1cacf0daf26e33ffb83c139226dd83f5bd5b66d3810c23f8ca46424adb2bbbf1f62ba7e3b73d6bf21",
+        "0675f63a4ae2bfae1edcddb937e8bf7083fbb8c0a3ecbf8040c73ded47efbf60e4f8de34faefbf3399e0f581afeebfa3",
+        "8dd530647cebbf57b00a4ec993e6bf2f36e37bd243e0bf",
+    ]);
+    let msg = rejection(run_tdms, &found);
+    assert!(msg.contains("places data beyond 2^64 bytes"), "{msg}");
+    // a damaged length in a second segment: the first one is read as
+    // before (tdms-rs drops the segment it cannot finish)
+    let one = tdms_seeds().remove(0);
+    let read = |b: &[u8]| gearscope::io::parse_table(Path::new("x.tdms"), b.to_vec());
+    let want = read(&one).unwrap();
+    for damaged in [
+        // an object path of 2^32 - 16 bytes
+        [
+            &b"TDSm\x0e\x00\x00\x00\x69\x12\x00\x00"[..],
+            &[0xff; 16],
+            &[1, 0, 0, 0],
+            &[0xf0, 0xff, 0xff, 0xff],
+        ]
+        .concat(),
+        // a string property of 2^32 - 1 bytes
+        {
+            let mut s = tdms_segment(
+                TOC_ALL,
+                &[("/'g'/'acc'".into(), Some((10, 1, 0)), vec![])],
+                &[],
+                Some((u64::MAX, 0)),
+            );
+            s.truncate(s.len() - 4); // the property count
+            s.extend_from_slice(&1u32.to_le_bytes());
+            tdms_string(&mut s, b"x");
+            s.extend_from_slice(&32u32.to_le_bytes());
+            s.extend_from_slice(&u32::MAX.to_le_bytes());
+            s
+        },
+        // cut inside its lead-in
+        b"TDSm\x0e\x00".to_vec(),
+    ] {
+        let file = [one.clone(), damaged.clone()].concat();
+        let t0 = Instant::now();
+        let got = read(&file).unwrap();
+        assert!(t0.elapsed() < Duration::from_secs(1));
+        assert_eq!(got.names, want.names);
+        assert_eq!(got.columns, want.columns);
+    }
+    // offsets that overflow: a value count's bytes (2^62 doubles), two
+    // channels' data together (2^63 bytes each), the raw data offset, the
+    // next segment's offset
+    let ch = |name: &str, ty: u32, n: u64| (name.to_string(), Some((ty, 1u32, n)), vec![]);
+    for seg in [
+        tdms_segment(TOC_ALL, &[ch("/'g'/'acc'", 10, u64::MAX / 4)], &[], None),
+        tdms_segment(
+            TOC_ALL,
+            &[ch("/'g'/'a'", 5, 1 << 63), ch("/'g'/'b'", 5, 1 << 63)],
+            &[],
+            None,
+        ),
+        tdms_segment(
+            TOC_ALL,
+            &[ch("/'g'/'acc'", 10, 1)],
+            &[],
+            Some((u64::MAX, u64::MAX - 8)),
+        ),
+        tdms_segment(TOC_ALL, &[], &[], Some((u64::MAX - 1, 0))),
+    ] {
+        let msg = rejection(run_tdms, &[one.clone(), seg].concat());
+        assert!(msg.contains("places data beyond 2^64 bytes"), "{msg}");
+    }
+}
+
+/// parquet: the `parquet` crate sized a dictionary by its page header's
+/// value count before decoding it, 3.8 GB for a 1046-byte file (AFL++, an
+/// abort under a 2 GiB limit). A dictionary page is now checked against
+/// its bytes before the column reader sees it.
+#[test]
+fn regression_parquet_dictionary_count() {
+    let found = unhex(&[
+        "50415231150415c00115c0014c1582828282828282828282828282828282828282828282821815001200003333333333",
+        "33d33f7715f3d4eeaacf3ff0054b74e8aede3f0d8fbf16fccfe53fee0c098f54edea3f8c4111fe145eee3f8b6d2c9b7a",
+        "ebef3f4682b118d07cef3f46b4d1eaf618ed3fa9e3d0c2f9e5e83fb1cacf0daf26e33ffb83c139226dd83f1500151415",
+        "142c1518151015061506000004051032547698ba00001504156015604c15181500120000000000000100000002000000",
+        "030000000400000005000000060000090000000a0000000b0000001500151415142c1518151015061506000004051032",
+        "547698ba0000150415c00115c0014c151815001200005bd5b66d3810c23f8ca46424adb2bbbf1f62ba7e3b73d6bf2106",
+        "75f63a4ae2bfae1edcddb937e8bf7083fbb8c0a3ecbf8040c73ded47efbf60e4f8de34faefbf3399e0f581afeebfa38d",
+        "d530647cebbf57b00a4ec993e6bf2f36e37bd243e0bf1500151415142c1518151015061506000004051032547698ba00",
+        "001504156015604c151815001200000c0000000d0000000e0000000f0000001000000011000000120000001300000014",
+        "0000001500000016000000170000001500151415142c1518151015061506000004051032547618087715f3d4eeaadf3f",
+        "1918088b6d2c021916000019120219180860e4f8de34faefbf1918085bd5b66d3810c23f150219160039160000191202",
+        "1918040c00000019180417000000150219160000191c16e801153616000000191c169a03153616000000191c16b00515",
+        "3616000000191c16e2061536160000001502193c480173150400150a25001803616363001502250018016e001630192c",
+        "192c26001c150a192500101918036163631500161816960216960226e80126081c360028088b6d2c9b7aebef3f180877",
+        "15f3d4eeaacf3f1111160000192c15041500150200150015101502000016fc08151616980715440026001c1502192500",
+        "101918016e1500161816b20116b201269a03269e021c18040b000000180400000000160028040b000000180400000000",
+        "111100192c150415001502001500151015020000169209151616dc07152e0016c8031618260816c803140000192c2600",
+        "1c150a192500101918036163631500161816960216960226b00526d0031c360028085bd5b66d3810c23f180860e4f8de",
+        "34faefbf1111160000192c15041500150200150015101502000016a8091516168a0815440026001c1502192500101918",
+        "016e1500161816b20116b20126e20626e6051c18041700000018040c000000160028041700000018040c000000111100",
+        "192c15041500150200150015101502000016be09151616ce08152e0016c803161826d00316c803140200281970617271",
+        "7565742d72732076657273696f6e2036302e322e30192c2c00001c000000be01000050415231",
+    ]);
+    let msg = rejection(run_parquet, &found);
+    assert!(msg.contains("its dictionary page declares"), "{msg}");
+}

@@ -80,6 +80,7 @@ fn inflate_elements(path: &Path, bytes: &[u8]) -> Result<Vec<u8>, IoError> {
     use std::io::Read;
     const MI_MATRIX: u32 = 14;
     const MI_COMPRESSED: u32 = 15;
+    const MI_INT32: u32 = 5;
     let malformed = |reason: String| IoError::Malformed {
         path: path.to_path_buf(),
         format: Format::Mat,
@@ -111,12 +112,21 @@ fn inflate_elements(path: &Path, bytes: &[u8]) -> Result<Vec<u8>, IoError> {
             )));
         };
         // every sub-element must fit in its matrix: matfile sizes its
-        // vectors by the declared sizes before reading them
+        // vectors by the declared sizes before reading them. And a numeric
+        // matrix's dimensions (its second sub-element, after the array
+        // flags whose first byte is the class) must not be negative nor
+        // multiply beyond i32: matfile multiplies them as i32 in this order,
+        // a panic with overflow checks (a debug build, the AFL++ build) and
+        // in a release build a wrapped count that the element count can
+        // match
         let check = |m: &[u8]| -> Result<(), IoError> {
             let mut p = 0usize;
+            let mut index = 0;
+            let mut numeric = false;
             while p + 8 <= m.len() {
                 if word(&m[p..p + 4]) >> 16 != 0 {
                     p += 8; // a small data element: 4 bytes of data in the tag
+                    index += 1;
                     continue;
                 }
                 let sz = word(&m[p + 4..p + 8]) as usize;
@@ -126,7 +136,32 @@ fn inflate_elements(path: &Path, bytes: &[u8]) -> Result<Vec<u8>, IoError> {
                         m.len() - p - 8
                     )));
                 }
+                let body = &m[p + 8..p + 8 + sz];
+                if index == 0 && sz >= 4 {
+                    // mxDOUBLE_CLASS (6) to mxUINT64_CLASS (15)
+                    numeric = (6..=15).contains(&(word(body) & 0xff));
+                }
+                if index == 1 && numeric && word(&m[p..p + 4]) == MI_INT32 {
+                    let dims: Vec<i32> = body.chunks_exact(4).map(|c| word(c) as i32).collect();
+                    if dims.iter().any(|&d| d < 0) {
+                        return Err(malformed(format!(
+                            "the data element at byte {at} declares a negative dimension ({})",
+                            super::variables::shown_dims(&dims)
+                        )));
+                    }
+                    if dims
+                        .iter()
+                        .try_fold(1i32, |a, &d| a.checked_mul(d))
+                        .is_none()
+                    {
+                        return Err(malformed(format!(
+                            "the data element at byte {at} declares the dimensions {}, which multiply beyond 2^31 - 1 (the most a level 5 MAT matrix holds)",
+                            super::variables::shown_dims(&dims)
+                        )));
+                    }
+                }
                 p += 8 + sz.div_ceil(8) * 8;
+                index += 1;
             }
             Ok(())
         };

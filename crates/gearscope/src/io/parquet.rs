@@ -108,7 +108,18 @@ fn read_checked(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
                     start.saturating_add(len)
                 )));
             }
-            let col = rg.get_column_reader(*i).map_err(read_err)?;
+            let pages = rg.get_column_page_reader(*i).map_err(read_err)?;
+            let width = match schema.column(*i).physical_type() {
+                parquet::basic::Type::INT32 | parquet::basic::Type::FLOAT => 4,
+                _ => 8,
+            };
+            let col = parquet::column::reader::get_column_reader(
+                schema.column(*i),
+                Box::new(CheckedPages {
+                    inner: pages,
+                    width,
+                }),
+            );
             let out = &mut columns[k];
             let max_def = schema.column(*i).max_def_level();
             match col {
@@ -150,6 +161,86 @@ fn read_checked(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
         columns,
         sample_rate: None,
     })
+}
+
+/// A column chunk's pages, each dictionary page checked before the column
+/// reader decodes it: the `parquet` crate sizes the dictionary by the
+/// page header's value count (`DictDecoder::set_dict`) before decoding it,
+/// so a damaged count was an allocation of gigabytes for a file of a few
+/// hundred bytes (AFL++, `parquet`: 3.8 GB, an abort under a 2 GiB
+/// limit). A PLAIN dictionary of the fixed-width types read here
+/// (`width` bytes a value) cannot hold more values than its bytes.
+struct CheckedPages {
+    inner: Box<dyn parquet::column::page::PageReader>,
+    width: usize,
+}
+
+impl CheckedPages {
+    fn check(
+        &self,
+        page: Option<parquet::column::page::Page>,
+    ) -> parquet::errors::Result<Option<parquet::column::page::Page>> {
+        use parquet::basic::Encoding;
+        use parquet::column::page::Page;
+        if let Some(Page::DictionaryPage {
+            buf,
+            num_values,
+            encoding: Encoding::PLAIN | Encoding::PLAIN_DICTIONARY,
+            ..
+        }) = &page
+        {
+            let n = *num_values as usize;
+            if n.checked_mul(self.width).is_none_or(|b| b > buf.len()) {
+                return Err(parquet::errors::ParquetError::General(format!(
+                    "its dictionary page declares {n} values of {} bytes in {} bytes",
+                    self.width,
+                    buf.len()
+                )));
+            }
+        }
+        Ok(page)
+    }
+}
+
+impl Iterator for CheckedPages {
+    type Item = parquet::errors::Result<parquet::column::page::Page>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        use parquet::column::page::PageReader as _;
+        self.get_next_page().transpose()
+    }
+}
+
+impl parquet::column::page::PageReader for CheckedPages {
+    fn get_next_page(&mut self) -> parquet::errors::Result<Option<parquet::column::page::Page>> {
+        let page = self.inner.get_next_page()?;
+        self.check(page)
+    }
+
+    fn peek_next_page(
+        &mut self,
+    ) -> parquet::errors::Result<Option<parquet::column::page::PageMetadata>> {
+        self.inner.peek_next_page()
+    }
+
+    fn skip_next_page(&mut self) -> parquet::errors::Result<()> {
+        self.inner.skip_next_page()
+    }
+
+    fn supports_deferred_dictionary(&self) -> bool {
+        self.inner.supports_deferred_dictionary()
+    }
+
+    fn take_deferred_dictionary(
+        &mut self,
+    ) -> parquet::errors::Result<Option<parquet::column::page::Page>> {
+        let page = self.inner.take_deferred_dictionary()?;
+        self.check(page)
+    }
+
+    fn at_record_boundary(&mut self) -> parquet::errors::Result<bool> {
+        self.inner.at_record_boundary()
+    }
 }
 
 /// Reads every record of one column chunk into `out`, a null as NaN.

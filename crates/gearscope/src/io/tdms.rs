@@ -42,7 +42,9 @@ pub(super) fn read_tdms(path: &Path, bytes: &[u8]) -> Result<Table, IoError> {
             path: path.to_path_buf(),
             source: e,
         })?;
-    tmp.write_all(bytes)
+    // the segments tdms-rs reads to the end (see `segments_read`)
+    let keep = segments_read(bytes).map_err(malformed)?;
+    tmp.write_all(&bytes[..keep])
         .and_then(|()| tmp.flush())
         .map_err(|e| IoError::Read {
             path: path.to_path_buf(),
@@ -134,6 +136,195 @@ pub(super) fn read_tdms(path: &Path, bytes: &[u8]) -> Result<Table, IoError> {
         _ => None,
     };
     Ok(table)
+}
+
+/// A little-endian reader over the file's bytes; `None` at its end.
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Cursor<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let b = self.bytes.get(self.at..self.at.checked_add(n)?)?;
+        self.at += n;
+        Some(b)
+    }
+    fn u32(&mut self) -> Option<u32> {
+        Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
+    }
+    fn u64(&mut self) -> Option<u64> {
+        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+}
+
+/// An object of a segment: its path, raw data index, and the layout of its
+/// raw data (item size, value count) when the segment gives one.
+type SegmentObject<'a> = (&'a [u8], u32, Option<(u64, u64)>);
+
+/// The size in bytes of a TDMS data type (tdms-rs's `itemsize`; 0 for
+/// strings), `None` for a type tdms-rs refuses.
+fn itemsize(code: u32) -> Option<u64> {
+    Some(match code {
+        1 | 5 | 33 => 1,
+        2 | 6 => 2,
+        3 | 7 | 9 => 4,
+        4 | 8 | 10 => 8,
+        68 => 16,
+        32 => 0,
+        _ => return None,
+    })
+}
+
+/// How many of the file's bytes to give tdms-rs, after walking the segments
+/// as its `read_segment` reads them; `Err` for a segment whose offsets or
+/// value counts go beyond 2^64.
+///
+/// tdms-rs allocates every length it reads (an object path, a raw data
+/// index, a property name or string value, each a u32) before reading
+/// that many bytes, so a damaged length was an allocation of up to 4 GiB
+/// for a file of a few hundred bytes (AFL++, `tdms`, 11 crashes in 60 s
+/// under a 2 GiB limit); it then meets the end of the file and ends the
+/// file before that segment, dropping it. The walk finds the first segment
+/// with a length beyond the file's end, or that ends early, and cuts the
+/// file there: tdms-rs reads the same segments, without the allocation.
+/// It also adds and multiplies offsets and value counts unchecked (a
+/// panic with overflow checks, as in a debug build; wrapped offsets in a
+/// release one), so a segment where they overflow is refused.
+/// Where tdms-rs stops with an error (a bad signature, a name that is not
+/// UTF-8, an unknown data type) the walk stops, and tdms-rs says why.
+fn segments_read(bytes: &[u8]) -> Result<usize, String> {
+    use std::collections::HashMap;
+    let all = bytes.len();
+    let overflow = |at: u64| {
+        format!(
+            "its segment at byte {at} places data beyond 2^64 bytes (a damaged offset or value count)"
+        )
+    };
+    // the object order and the raw data layout (item size, value count)
+    // that later segments without metadata reuse
+    let mut order: Vec<&[u8]> = Vec::new();
+    let mut active: HashMap<&[u8], (u64, u64)> = HashMap::new();
+    // the values over every segment (a channel's length is a sum of them)
+    let mut total: u64 = 0;
+    let mut start: u64 = 0;
+    loop {
+        let Ok(at) = usize::try_from(start) else {
+            return Ok(all);
+        };
+        let mut r = Cursor { bytes, at };
+        // a segment that ends early is where tdms-rs ends the file
+        macro_rules! need {
+            ($e:expr) => {
+                match $e {
+                    Some(v) => v,
+                    None => return Ok(at.min(all)),
+                }
+            };
+        }
+        if need!(r.take(4)) != b"TDSm" {
+            return Ok(all);
+        }
+        let mask = need!(r.u32());
+        let _version = need!(r.u32());
+        let next = need!(r.u64());
+        let raw_offset = need!(r.u64());
+        let mut objects: Vec<SegmentObject> = Vec::new();
+        if mask & (1 << 2) != 0 {
+            let count = need!(r.u32());
+            order.clear();
+            for _ in 0..count {
+                let len = need!(r.u32()) as usize;
+                let path = need!(r.take(len));
+                if std::str::from_utf8(path).is_err() {
+                    return Ok(all);
+                }
+                order.push(path);
+                let index = need!(r.u32());
+                let mut layout = None;
+                let properties;
+                if index != 0 && index != u32::MAX {
+                    let skipped = need!(r.take(index as usize));
+                    if index >= 4 {
+                        let word =
+                            |k: usize| u32::from_le_bytes(skipped[k..k + 4].try_into().unwrap());
+                        let code = word(0);
+                        let Some(size) = itemsize(code) else {
+                            return Ok(all);
+                        };
+                        let values = if index >= 16 {
+                            u64::from_le_bytes(skipped[8..16].try_into().unwrap())
+                        } else {
+                            0
+                        };
+                        properties = if code == 32 {
+                            need!(r.u32())
+                        } else {
+                            word(index as usize - 4)
+                        };
+                        layout = Some((size, values));
+                    } else {
+                        properties = 0;
+                    }
+                } else {
+                    properties = need!(r.u32());
+                }
+                for _ in 0..properties {
+                    let len = need!(r.u32()) as usize;
+                    if std::str::from_utf8(need!(r.take(len))).is_err() {
+                        return Ok(all);
+                    }
+                    match need!(r.u32()) {
+                        32 => {
+                            let len = need!(r.u32()) as usize;
+                            if std::str::from_utf8(need!(r.take(len))).is_err() {
+                                return Ok(all);
+                            }
+                        }
+                        code => match itemsize(code) {
+                            Some(size) => {
+                                need!(r.take(size as usize));
+                            }
+                            None => return Ok(all),
+                        },
+                    }
+                }
+                objects.push((path, index, layout));
+            }
+        } else {
+            objects.extend(order.iter().map(|&p| (p, 0, None)));
+        }
+        // the data's place, as tdms-rs computes it
+        let mut raw = start
+            .checked_add(28)
+            .and_then(|x| x.checked_add(raw_offset))
+            .ok_or_else(|| overflow(start))?;
+        for (path, index, layout) in objects {
+            let layout = match layout {
+                Some(l) => {
+                    active.insert(path, l);
+                    Some(l)
+                }
+                None if index == 0 => active.get(path).copied(),
+                None => None,
+            };
+            if let Some((size, values)) = layout.filter(|&(_, v)| v > 0) {
+                raw = size
+                    .checked_mul(values)
+                    .and_then(|b| raw.checked_add(b))
+                    .ok_or_else(|| overflow(start))?;
+                total = total.checked_add(values).ok_or_else(|| overflow(start))?;
+            }
+        }
+        start = if next != u64::MAX {
+            start
+                .checked_add(28)
+                .and_then(|x| x.checked_add(next))
+                .ok_or_else(|| overflow(start))?
+        } else {
+            raw
+        };
+    }
 }
 
 #[cfg(test)]

@@ -28,6 +28,15 @@ pub(super) struct Variable {
     pub col_major: bool,
 }
 
+/// Dimensions as `[a, b, c]`, the first 8 of a longer list followed by `…`.
+pub(super) fn shown_dims<T: std::fmt::Display>(dims: &[T]) -> String {
+    let mut s: Vec<String> = dims.iter().take(8).map(|d| d.to_string()).collect();
+    if dims.len() > 8 {
+        s.push("…".into());
+    }
+    format!("[{}]", s.join(", "))
+}
+
 /// Builds the table of `vars` with the rule of the module docs.
 pub(super) fn table_from_variables(
     path: &Path,
@@ -46,7 +55,16 @@ pub(super) fn table_from_variables(
     let mut found = Vec::new();
     for v in vars {
         found.push(shown(&v.name));
-        let count: usize = v.dims.iter().product();
+        // checked: a product that wraps could equal the element count (a
+        // MAT matrix of dimensions [-1, -1], which matfile reads as
+        // [2^64 - 1, 2^64 - 1], holding 1 element) and size the strides below
+        let Some(count) = v.dims.iter().try_fold(1usize, |acc, &d| acc.checked_mul(d)) else {
+            return Err(malformed(format!(
+                "variable \"{}\" declares dimensions {} whose product exceeds 2^64",
+                shown(&v.name),
+                shown_dims(&v.dims)
+            )));
+        };
         if count != v.data.len() {
             return Err(malformed(format!(
                 "variable \"{}\" declares {count} elements but holds {}",
@@ -182,6 +200,19 @@ mod tests {
             data: data.to_vec(),
             col_major,
         }
+    }
+
+    #[test]
+    fn dimensions_whose_product_wraps_are_refused() {
+        // (2^64 - 1)^2 wraps to 1, the element count
+        let e = table_from_variables(
+            Path::new("x.mat"),
+            Format::Mat,
+            vec![var("acc", &[usize::MAX, usize::MAX], &[1.0], true)],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("whose product exceeds 2^64"), "{e}");
     }
 
     #[test]
