@@ -250,14 +250,10 @@ const TACH: [&str; 8] = [
     M,
 ];
 
-#[test]
-fn without_resampling_the_drifting_crack_is_not_located() {
-    let dir = tempfile::tempdir().unwrap();
-    let (rec, first, _) = decimated_recording(dir.path(), "drift:0.2:3", "drift");
-    assert!((first - 45.0).abs() < 0.5, "first pulse at {first}°");
-
-    // with the tachometer: within 2° of the crack window
-    let s = detect(&rec, &dir.path().join("tach"), &TACH);
+/// `detect --tach` on a decimated recording: the crack located within 2° of
+/// its window (gear degrees from the first pulse at `first`).
+fn located_with_tach(rec: &Path, out: &Path, first: f64) {
+    let s = detect(rec, out, &TACH);
     let (periodic, loc) = located(&s);
     assert!(periodic, "{}", s["detection"]);
     let with_tach = loc.unwrap() + first;
@@ -265,16 +261,28 @@ fn without_resampling_the_drifting_crack_is_not_located() {
         from_crack(with_tach) <= 2.0,
         "with --tach located at {with_tach}°"
     );
+}
+
+/// The same samples without `--tach`: one revolution taken as the nominal
+/// 1031 samples (13404.13 / 13) everywhere, angle 0 at the first sample.
+fn detect_without_tach(rec: &Path, out: &Path) -> serde_json::Value {
+    detect(rec, out, &["--column", "acc", "--samples-per-rev", "1031"])
+}
+
+#[test]
+fn without_resampling_the_drifting_crack_is_not_located() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, first, _) = decimated_recording(dir.path(), "drift:0.2:3", "drift");
+    assert!((first - 45.0).abs() < 0.5, "first pulse at {first}°");
+
+    // with the tachometer: within 2° of the crack window
+    located_with_tach(&rec, &dir.path().join("tach"), first);
 
     // the same samples without --tach: one revolution taken as the nominal
     // 1031 samples (13404.13 / 13) everywhere, angle 0 at the first sample
     // (the gear's own zero); the crack is either not found periodic or
     // placed more than 2° from its window
-    let s = detect(
-        &rec,
-        &dir.path().join("plain"),
-        &["--column", "acc", "--samples-per-rev", "1031"],
-    );
+    let s = detect_without_tach(&rec, &dir.path().join("plain"));
     assert!(s.get("order_tracking").is_none_or(|v| v.is_null()));
     let (periodic, loc) = located(&s);
     if periodic {
@@ -295,19 +303,8 @@ fn a_turbulent_speed_crack_is_located_with_the_tachometer() {
     // the test guards that the tracking keeps locating it.
     let dir = tempfile::tempdir().unwrap();
     let (rec, first, _) = decimated_recording(dir.path(), "turbulent:0.2:1:3", "turb");
-    let s = detect(&rec, &dir.path().join("tach"), &TACH);
-    let (periodic, loc) = located(&s);
-    assert!(periodic, "{}", s["detection"]);
-    let with_tach = loc.unwrap() + first;
-    assert!(
-        from_crack(with_tach) <= 2.0,
-        "with --tach located at {with_tach}°"
-    );
-    let s = detect(
-        &rec,
-        &dir.path().join("plain"),
-        &["--column", "acc", "--samples-per-rev", "1031"],
-    );
+    located_with_tach(&rec, &dir.path().join("tach"), first);
+    let s = detect_without_tach(&rec, &dir.path().join("plain"));
     let (periodic, loc) = located(&s);
     assert!(
         !(periodic && loc.is_some_and(|l| from_crack(l) <= 2.0)),

@@ -634,19 +634,37 @@ mod tests {
         assert!(alias > 0.5, "{alias}");
     }
 
+    /// Mean speed of [`drifting_lines`], revolutions per sample.
+    const DRIFT_F0: f64 = 1.0 / 2000.0;
+
+    /// 60 000 samples of lines `(order, amplitude)` of a shaft at
+    /// [`DRIFT_F0`] drifting ±15 % over 30 000 samples, with the exact angle
+    /// (revolutions) and speed (revolutions per sample) as functions of the
+    /// sample time.
+    #[allow(clippy::type_complexity)]
+    fn drifting_lines(
+        lines: &[(f64, f64)],
+    ) -> (Vec<f64>, Box<dyn Fn(f64) -> f64>, Box<dyn Fn(f64) -> f64>) {
+        let (f0, amp, per) = (DRIFT_F0, 0.15, 30_000.0);
+        let angle =
+            move |t: f64| f0 * (t + amp * per / (2.0 * PI) * (1.0 - (2.0 * PI * t / per).cos()));
+        let speed = move |t: f64| f0 * (1.0 + amp * (2.0 * PI * t / per).sin());
+        let x: Vec<f64> = (0..60_000)
+            .map(|i| {
+                let a = angle(i as f64);
+                lines
+                    .iter()
+                    .map(|&(o, c)| c * (2.0 * PI * o * a).cos())
+                    .sum()
+            })
+            .collect();
+        (x, Box::new(angle), Box::new(speed))
+    }
+
     #[test]
     fn the_mesh_harmonic_track_follows_a_drifting_speed() {
         // a 16-tooth gear at 1/2000 rev per sample drifting ±15 %, mesh order 16
-        let n = 60_000;
-        let (f0, amp, per) = (1.0 / 2000.0, 0.15, 30_000.0);
-        let angle = |t: f64| f0 * (t + amp * per / (2.0 * PI) * (1.0 - (2.0 * PI * t / per).cos()));
-        let speed = |t: f64| f0 * (1.0 + amp * (2.0 * PI * t / per).sin());
-        let x: Vec<f64> = (0..n)
-            .map(|i| {
-                let a = angle(i as f64);
-                (2.0 * PI * 16.0 * a).cos() + 0.3 * (2.0 * PI * 3.0 * a).cos()
-            })
-            .collect();
+        let (x, angle, speed) = drifting_lines(&[(16.0, 1.0), (3.0, 0.3)]);
         let est = mesh_speed_track(&x, 16.0).unwrap();
         assert!((est.std_error - est.resolution / 12f64.sqrt()).abs() < 1e-18);
         for (c, f) in est.centres.iter().zip(&est.frequency) {
@@ -666,16 +684,8 @@ mod tests {
     #[test]
     fn a_nominal_speed_keeps_the_track_off_a_stronger_harmonic() {
         // the second mesh harmonic (order 32) twice as strong as the first
-        let n = 60_000;
-        let (f0, amp, per) = (1.0 / 2000.0, 0.15, 30_000.0);
-        let angle = |t: f64| f0 * (t + amp * per / (2.0 * PI) * (1.0 - (2.0 * PI * t / per).cos()));
-        let speed = |t: f64| f0 * (1.0 + amp * (2.0 * PI * t / per).sin());
-        let x: Vec<f64> = (0..n)
-            .map(|i| {
-                let a = angle(i as f64);
-                (2.0 * PI * 16.0 * a).cos() + 2.0 * (2.0 * PI * 32.0 * a).cos()
-            })
-            .collect();
+        let (x, _, speed) = drifting_lines(&[(16.0, 1.0), (32.0, 2.0)]);
+        let f0 = DRIFT_F0;
         // without the nominal speed the strongest line is taken as order 16
         let wrong = mesh_speed_track(&x, 16.0).unwrap();
         let c = wrong.centres.len() / 2;
