@@ -2799,3 +2799,61 @@ fn regression_parquet_dictionary_count() {
     let msg = rejection(run_parquet, &found);
     assert!(msg.contains("its dictionary page declares"), "{msg}");
 }
+
+/// hdf5: hdf5-reader reads a chunked dataset's missing chunks as the fill
+/// value, so a dimension damaged from 24 to 402653208 in a 4075-byte file
+/// written by h5py (AFL++, `hdf5`: one 3.2 GB allocation, four reads of 2 s
+/// to over 2 minutes) was a read of gigabytes of fill values. A dimension
+/// beyond the dataspace's maximum is refused, and so is a dataset of more
+/// than 8 GiB as numbers (the gzip limit), before the data is read.
+#[test]
+fn regression_hdf5_dimensions_beyond_the_maximum() {
+    use std::io::Read as _;
+    let mut found = Vec::new();
+    flate2::read::GzDecoder::new(
+        &unhex(&[
+        "1f8b08000000000002ff636018052319747ab8b8f172497181391c1c0c2c0c0210092608f51f0a5ef3a3f261fa13a034",
+        "2394ee80d22b9860e28c603909a8b820d47c74752141aeae20d5ffd100cc1e031608cd311a65231278b83a0680e80828",
+        "1f9a4a194e30a1aa4b4c4e46498f1e14dacbc8c006318b11c687a46446468880043469c3d23733d0652019010e581682",
+        "b89415987241e24ccc4c608ddc0c0a603e23dc5c0e704e49494dcb492c4965802677a028c4646626a60a5688100f2277",
+        "8240065de321d8cfdf8511ec5a0850601e4d9be4005079c7088c46f4f24e0187fa15bc105a9901910890c1095e543e4c",
+        "9e6934a847c1281805a360148c82210b2ae292137e9c2b985fa83a59fdb3d8b3e567aecfac9eb973c6e11959928c3102",
+        "6cbb2be21825189effef6598f27fd1bfa37f79fe36fdd1ff23f9c7e9cfb23ff67f59feed33e2cf0000ecb683a6eb0f00",
+        "00",
+        ])[..],
+    )
+    .read_to_end(&mut found)
+    .unwrap();
+    assert_eq!(found.len(), 4075);
+    let msg = rejection(run_hdf5, &found);
+    assert!(
+        msg.contains("has the dimensions [402653208] beyond its maximum dimensions [24]"),
+        "{msg}"
+    );
+    // hand-written files (no maximum dimensions): the size as numbers,
+    // also where the dimensions' product overflows
+    for (dims, says) in [
+        (
+            vec![1u64 << 31],
+            "more than the 8 GiB of values gearscope reads",
+        ),
+        (
+            vec![1 << 32, 1 << 32],
+            "more than the 8 GiB of values gearscope reads",
+        ),
+        (
+            vec![u64::MAX, u64::MAX],
+            "more than the 8 GiB of values gearscope reads",
+        ),
+    ] {
+        let file = hdf5_file(&[H5Dataset {
+            name: "acc",
+            dims: dims.clone(),
+            float: true,
+            data: vec![0; 192],
+            matlab_class: None,
+        }]);
+        let msg = rejection(run_hdf5, &file);
+        assert!(msg.contains(says), "{dims:?}: {msg}");
+    }
+}

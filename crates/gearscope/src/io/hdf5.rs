@@ -62,6 +62,45 @@ pub(super) fn read_hdf5(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
         if class.as_deref() == Some("char") || attrs.iter().any(|a| a.name == "MATLAB_empty") {
             continue;
         }
+        // the dataspace before the data: hdf5-reader reads a chunked
+        // dataset's missing chunks as the fill value, so a damaged
+        // dimension (a 4-kB file whose 24 became 402653208: AFL++, `hdf5`,
+        // a 3.2 GB allocation and reads of a minute) is a read of gigabytes
+        let read = matches!(
+            ds.dtype(),
+            Datatype::FloatingPoint { size: 4 | 8, .. }
+                | Datatype::FixedPoint {
+                    size: 1 | 2 | 4 | 8,
+                    ..
+                }
+        );
+        if let Some(max) = ds.max_dims().filter(|_| read) {
+            if ds
+                .shape()
+                .iter()
+                .zip(max)
+                .any(|(&d, &m)| m != u64::MAX && d > m)
+            {
+                return Err(malformed(format!(
+                    "dataset \"{}\" has the dimensions {} beyond its maximum dimensions {} (the file is damaged)",
+                    shown(&name),
+                    super::variables::shown_dims(ds.shape()),
+                    super::variables::shown_dims(max)
+                )));
+            }
+        }
+        let bytes_as_numbers = ds
+            .shape()
+            .iter()
+            .try_fold(8u64, |acc, &d| acc.checked_mul(d));
+        if read && bytes_as_numbers.is_none_or(|b| b > super::MAX_DECOMPRESSED_BYTES) {
+            return Err(malformed(format!(
+                "dataset \"{}\" has the dimensions {}, more than the {} GiB of values gearscope reads",
+                shown(&name),
+                super::variables::shown_dims(ds.shape()),
+                super::MAX_DECOMPRESSED_BYTES >> 30
+            )));
+        }
         let read_err = |e: hdf5_reader::error::Error| {
             malformed(format!(
                 "dataset \"{}\" cannot be read ({})",
