@@ -1,10 +1,12 @@
 """Ctrl-C during a long native fit: KeyboardInterrupt within about a second.
 
 A child process starts a time-delay mrDMD that fits thousands of bins
-(every bin of 12 levels, delay 60; on the project's 2-core machine level 0
-takes 0.2-0.3 s and the whole fit 60 s with the hankel engine on 20000
-samples, 11 s with the dense one on 40000) and SIGINT is sent to it 1.5 s
-into the fit. Without the binding's watcher the signal would
+(every bin of 12 levels, delay 60; on the project's 2-core machine the
+whole fit takes 12 s with the hankel engine on 20000 samples and 12 s with
+the dense one on 300000, where no bin takes more than a fraction of a
+second) and SIGINT is sent to it 1.5 s into the fit. The dense fit was
+once 40000 samples long; when the dense engine became faster it finished
+in 1.5 s on CI, before the signal, so the sizes keep a margin of about 8x. Without the binding's watcher the signal would
 wait for the whole fit; with it the engine stops at its next bin."""
 import os
 import signal
@@ -58,7 +60,7 @@ def test_sigint_interrupts_a_long_hankel_fit_promptly():
 
 
 def test_sigint_interrupts_a_long_dense_fit_promptly():
-    code, out, err, latency = run_and_interrupt("dense", 40_000)
+    code, out, err, latency = run_and_interrupt("dense", 300_000)
     assert "finished" not in out, out
     assert "KeyboardInterrupt" in err, err
     assert latency < 1.5, f"exit {latency:.2f} s after SIGINT"

@@ -355,6 +355,8 @@ impl HankelEngine {
                     let Some((f, t, c0)) = &fb.update else {
                         continue;
                     };
+                    // a level of thousands of small bins spends seconds here
+                    check_cancel(settings.cancel)?;
                     let (s, len) = (fb.summary.start, fb.summary.len);
                     // H E_new = H M_b[:, cols] F + Σ_c (H E_c)(Q_c[cols]ᵀ F):
                     // with `row_recon` for the first term, the data after the
