@@ -2833,17 +2833,14 @@ fn regression_hdf5_dimensions_beyond_the_maximum() {
     // hand-written files (no maximum dimensions): the size as numbers,
     // also where the dimensions' product overflows
     for (dims, says) in [
-        (
-            vec![1u64 << 31],
-            "more than the 8 GiB of values gearscope reads",
-        ),
+        (vec![1u64 << 31], "(17179869184 bytes), more than a file of"),
         (
             vec![1 << 32, 1 << 32],
-            "more than the 8 GiB of values gearscope reads",
+            "(beyond 2^64 bytes), more than a file of",
         ),
         (
             vec![u64::MAX, u64::MAX],
-            "more than the 8 GiB of values gearscope reads",
+            "(beyond 2^64 bytes), more than a file of",
         ),
     ] {
         let file = hdf5_file(&[H5Dataset {
@@ -2856,4 +2853,49 @@ fn regression_hdf5_dimensions_beyond_the_maximum() {
         let msg = rejection(run_hdf5, &file);
         assert!(msg.contains(says), "{dims:?}: {msg}");
     }
+}
+
+/// hdf5 (AFL++'s second runs, 300 s a target): a 131-byte file (found by
+/// the `tdms` target, which reads whatever the extension says) whose
+/// contiguous layout has dimensions that hdf5-reader multiplies unchecked,
+/// a panic in a build with overflow checks (this test's); and a 350-byte
+/// file declaring 19 million values that no chunk holds, a 2-s read of fill
+/// values (a hang at AFL++'s limit). Now the panic is one sentence, and a
+/// dataset needing more than deflate's 1032 times the file's bytes is
+/// refused before it is read.
+#[test]
+fn regression_hdf5_layout_overflow_and_unwritten_chunks() {
+    let overflow = unhex(&[
+        "894844460d0a1a0a016f0a016a04000076010101c6010d1dd5dd63010000002f266e2558000000dd0000400000000000",
+        "1b0000000000000000000000000000010101010000000000000000000100000000010008002700647801000105010000",
+        "6a0f01616c01050000010d02aa02aa00efff1c00e5760a02aa0000010000007a000000",
+    ]);
+    assert_eq!(overflow.len(), 131);
+    let msg = rejection(run_hdf5, &overflow);
+    // with overflow checks (a debug build, which has them in its
+    // dependencies too) hdf5-reader panics and the panic is the error;
+    // without them (release) the wrapped size leaves a file without numeric
+    // datasets
+    let says = if cfg!(debug_assertions) {
+        "hdf5-reader failed on it (attempt to multiply with overflow; the file is damaged)"
+    } else {
+        "holds no numeric vector"
+    };
+    assert!(msg.contains(says), "{msg}");
+    let unwritten = unhex(&[
+        "894844460d0a1a0a00000101000808011b010f0101010101010101010101010100000000000101010101010101010101",
+        "010101010101010101010101010100006000000000000000000101010101090101010101010101010101010101010100",
+        "01000001000101001800000000010100060010000001e0010100056163633034880000000000000001011b0000010101",
+        "880000000101000001001000000000000101000000000000000001010000000003001000010100001007010002000000",
+        "000010000101000008001800010101000301200101010101010100000000000000000000000000ffffff300000010001",
+        "00010a17170117015245595a43415b666f637778010101010c0101011a0101010001010101010101746f6f3035010101",
+        "2d008801a000d61d511ccb1c9a1ca81cf21c0d1c531d7e00f201eb00dd81ba821382fd83010101010101010101010101",
+        "01012b8306834483d9833b821b81",
+    ]);
+    assert_eq!(unwritten.len(), 350);
+    let msg = rejection(run_hdf5, &unwritten);
+    assert!(
+        msg.contains("more than a file of 350 bytes holds even compressed"),
+        "{msg}"
+    );
 }

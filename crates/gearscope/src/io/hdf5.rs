@@ -13,9 +13,18 @@
 //! `MATLAB_empty` are not signals; groups (MATLAB structs, `#refs#`) are not
 //! read.
 //!
+//! hdf5-reader multiplies some of a damaged file's sizes unchecked (a
+//! contiguous layout's dimensions: AFL++, a 131-byte file), which panics in
+//! a build with overflow checks (a debug build) and wraps in release; a
+//! panic inside it is therefore caught and reported as the file's damage,
+//! without the panic message ([`quiet_panics`]).
+//!
 //! What it may touch: memory only (the caller has read the file's bytes).
 
+use std::cell::Cell;
+use std::panic::{self, AssertUnwindSafe};
 use std::path::Path;
+use std::sync::Once;
 
 use hdf5_reader::{Datatype, Hdf5File};
 
@@ -32,8 +41,59 @@ pub(super) fn is_hdf5(bytes: &[u8]) -> bool {
         .any(|&o| bytes.len() >= o + 8 && &bytes[o..o + 8] == SIGNATURE)
 }
 
+/// Deflate's largest ratio of output to input (about 1032 : 1, for runs of
+/// one byte value); a dataset whose values need more than this many times
+/// the file's bytes holds mostly the fill value of chunks never written, or
+/// declares dimensions that its file cannot hold.
+const MAX_INFLATE_RATIO: u64 = 1032;
+
+thread_local! {
+    /// Set while this thread reads with hdf5-reader ([`quiet_panics`]).
+    static READING: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Runs `read` with a panic inside it caught: the panic hook (installed once,
+/// around whatever hook was there) stays silent for this thread while it
+/// reads, so the user sees the one sentence of the error and not the panic.
+fn quiet_panics<T>(read: impl FnOnce() -> T) -> Result<T, String> {
+    static HOOK: Once = Once::new();
+    HOOK.call_once(|| {
+        let previous = panic::take_hook();
+        panic::set_hook(Box::new(move |info| {
+            if !READING.with(Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+    let was = READING.with(|r| r.replace(true));
+    let out = panic::catch_unwind(AssertUnwindSafe(read));
+    READING.with(|r| r.set(was));
+    out.map_err(|payload| {
+        payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic".to_string())
+    })
+}
+
 /// Reads an HDF5 or MATLAB v7.3 file (see the module docs).
 pub(super) fn read_hdf5(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
+    let file_len = bytes.len() as u64;
+    match quiet_panics(|| read_datasets(path, bytes, file_len)) {
+        Ok(table) => table,
+        Err(panic) => Err(IoError::Malformed {
+            path: path.to_path_buf(),
+            format: Format::Hdf5,
+            reason: format!(
+                "hdf5-reader failed on it ({}; the file is damaged)",
+                shown_max(&panic, 120)
+            ),
+        }),
+    }
+}
+
+fn read_datasets(path: &Path, bytes: Vec<u8>, file_len: u64) -> Result<Table, IoError> {
     let malformed = |reason: String| IoError::Malformed {
         path: path.to_path_buf(),
         format: Format::Hdf5,
@@ -88,6 +148,25 @@ pub(super) fn read_hdf5(path: &Path, bytes: Vec<u8>) -> Result<Table, IoError> {
                     super::variables::shown_dims(max)
                 )));
             }
+        }
+        let element_size = match ds.dtype() {
+            Datatype::FloatingPoint { size, .. } | Datatype::FixedPoint { size, .. } => {
+                u64::from(*size)
+            }
+            _ => 1,
+        };
+        let stored = ds
+            .shape()
+            .iter()
+            .try_fold(element_size, |acc, &d| acc.checked_mul(d));
+        if read && stored.is_none_or(|b| b > MAX_INFLATE_RATIO.saturating_mul(file_len)) {
+            return Err(malformed(format!(
+                "dataset \"{}\" has the dimensions {} ({} bytes), more than a file of {} bytes holds even compressed (the file is damaged, or the dataset's chunks were never written)",
+                shown(&name),
+                super::variables::shown_dims(ds.shape()),
+                stored.map_or_else(|| "beyond 2^64".to_string(), |b| b.to_string()),
+                file_len
+            )));
         }
         let bytes_as_numbers = ds
             .shape()
