@@ -2859,7 +2859,7 @@ fn regression_hdf5_dimensions_beyond_the_maximum() {
 /// the `tdms` target, which reads whatever the extension says) whose
 /// contiguous layout has dimensions that hdf5-reader multiplies unchecked,
 /// a panic in a build with overflow checks (this test's); and a 350-byte
-/// file declaring 19 million values that no chunk holds, a 2-s read of fill
+/// file declaring 16.8 million values that no chunk holds, a 2-s read of fill
 /// values (a hang at AFL++'s limit). Now the panic is one sentence, and a
 /// dataset needing more than deflate's 1032 times the file's bytes is
 /// refused before it is read.
