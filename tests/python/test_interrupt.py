@@ -15,9 +15,13 @@ import sys
 import time
 
 CHILD = r"""
-import sys, time
+import signal, sys, time
 import numpy as np
 import gearscope
+# a process started with SIGINT ignored (a job started with `&` by a
+# non-interactive shell) keeps it ignored and Python installs no
+# KeyboardInterrupt handler; the test needs the interactive behaviour
+signal.signal(signal.SIGINT, signal.default_int_handler)
 t = np.arange({n})
 y = np.sin(0.05 * t) + 0.3 * np.sin(0.31 * t) + 0.05 * np.random.default_rng(1).standard_normal(t.size)
 model = gearscope.TimeDelayMrDMD(delay=60, max_level=12, engine="{engine}")
