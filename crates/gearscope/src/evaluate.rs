@@ -557,13 +557,25 @@ pub fn run(
     let all: Vec<anyhow::Result<Outcome>> = recs
         .par_iter()
         .map(|r| {
-            let earlier: Vec<&Outcome> = reuse.iter().filter(|o| &o.recording == r).collect();
-            let known: Vec<Indicator> = earlier
-                .iter()
-                .flat_map(|o| o.indicators.iter())
-                .filter(|i| cfg.methods.contains(&i.method))
-                .cloned()
-                .collect();
+            // each method's indicator from the first earlier outcome that
+            // has it: a recording may be in both `--reuse` and the
+            // checkpoint, or twice in a checkpoint merged from two runs
+            let mut earlier: Vec<&Outcome> = Vec::new();
+            let mut known: Vec<Indicator> = Vec::new();
+            for o in reuse.iter().filter(|o| &o.recording == r) {
+                let new: Vec<Indicator> = o
+                    .indicators
+                    .iter()
+                    .filter(|i| {
+                        cfg.methods.contains(&i.method) && !known.iter().any(|k| k.method == i.method)
+                    })
+                    .cloned()
+                    .collect();
+                if !new.is_empty() {
+                    earlier.push(o);
+                    known.extend(new);
+                }
+            }
             let missing: Vec<Method> = cfg
                 .methods
                 .iter()
@@ -930,6 +942,44 @@ mod tests {
             seconds: 1.0,
             cpu_seconds: None,
             peak_rss_bytes: None,
+        }
+    }
+
+    /// Two runs' checkpoints merged (every recording twice, with other
+    /// indices the second time), given as `reuse`: nothing is recomputed,
+    /// and each outcome has one indicator per method, the first run's, and
+    /// the first run's cost.
+    #[test]
+    fn a_recording_reused_twice_keeps_the_first_indicator() {
+        let cfg = EvalConfig {
+            seeds: 2,
+            calibration_seeds: 2,
+            excitations: vec![1],
+            winds: vec![5.0],
+            severities: vec![0.13],
+            methods: vec![Method::Mrdmd],
+            ..EvalConfig::default()
+        };
+        let mut reuse = Vec::new();
+        for copy in [1.0, 2.0] {
+            for r in recordings(&cfg) {
+                let mut o = fake(r.excitation, r.wind, r.role, r.severity, r.seed, copy, 0.0);
+                o.seconds = copy * 10.0;
+                reuse.push(o);
+            }
+        }
+        let engine = crate::engines::by_name("dense").unwrap();
+        let computed = std::sync::atomic::AtomicUsize::new(0);
+        let finished = |_: &Outcome| {
+            computed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        };
+        let out = run(&cfg, engine.as_ref(), &reuse, &|| {}, &finished).unwrap();
+        assert_eq!(computed.into_inner(), 0);
+        assert_eq!(out.len(), recordings(&cfg).len());
+        for o in &out {
+            assert_eq!(o.indicators.len(), 1, "{:?}", o.recording);
+            assert_eq!(o.indicators[0].damage_index, 1.0);
+            assert_eq!(o.seconds, 10.0);
         }
     }
 
