@@ -567,7 +567,8 @@ pub fn run(
                     .indicators
                     .iter()
                     .filter(|i| {
-                        cfg.methods.contains(&i.method) && !known.iter().any(|k| k.method == i.method)
+                        cfg.methods.contains(&i.method)
+                            && !known.iter().any(|k| k.method == i.method)
                     })
                     .cloned()
                     .collect();
