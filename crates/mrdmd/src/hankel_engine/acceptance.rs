@@ -265,6 +265,13 @@ pub(super) fn gram_slow_error(
         rel = rel.max(if e.is_finite() { e } else { f64::INFINITY });
     }
     if force || rel > SLOW_MODE_TOLERANCE {
+        if trace_on() && !force {
+            eprintln!(
+                "mrdmd trace: {} slow modes of {r}: relative first-order error {rel:.2e} above the tolerance {SLOW_MODE_TOLERANCE:.0e}{}",
+                slow.len(),
+                if solved.deflation.is_some() { " (deflated fit)" } else { "" }
+            );
+        }
         return SlowCheck::TooLarge;
     }
     // x̂₀ = B Re(W_s b_s) (λ⁰ = 1), B = data columns c0.. times V Σ⁻¹
@@ -277,6 +284,14 @@ pub(super) fn gram_slow_error(
     if rel * nx0 <= SLOW_MODE_TOLERANCE * nres {
         SlowCheck::Resolved(rel * nx0)
     } else {
+        if trace_on() {
+            eprintln!(
+                "mrdmd trace: {} slow modes of {r}: their error {:.2e} (relative {rel:.2e} of |x0| {nx0:.3e}) above {SLOW_MODE_TOLERANCE:.0e} of the residual {nres:.3e}{}",
+                slow.len(),
+                rel * nx0,
+                if solved.deflation.is_some() { " (deflated fit)" } else { "" }
+            );
+        }
         SlowCheck::TooLarge
     }
 }
