@@ -502,28 +502,7 @@ pub fn summarise(
         }
         by_wind.insert(format!("{} m/s", w), rows);
     }
-    let mut pooled_calibration = Vec::new();
-    for &m in &cfg.methods {
-        let all: Vec<f64> = outcomes
-            .iter()
-            .filter(|o| o.recording.role == Role::Calibration)
-            .filter_map(|o| index_of(o, m).map(|i| i.damage_index))
-            .collect();
-        if let Ok(c) = Calibration::from_healthy(
-            m,
-            &all,
-            alpha,
-            format!(
-                "simulator: all {} healthy calibration recordings (excitations {:?}, winds {:?} m/s), every {}th sample",
-                all.len(),
-                cfg.excitations,
-                cfg.winds,
-                cfg.decimate
-            ),
-        ) {
-            pooled_calibration.push(cfg.bind(c));
-        }
-    }
+    let pooled_calibration = pooled_calibrations(cfg, outcomes);
     Ok(Evaluation {
         config: cfg.clone(),
         scenarios,
@@ -534,6 +513,40 @@ pub fn summarise(
         median_recording_seconds: median(outcomes.iter().map(|o| o.seconds).collect())
             .unwrap_or(0.0),
     })
+}
+
+/// Each method's calibration from every healthy calibration recording of
+/// `outcomes`, pooled over the operating conditions and bound to `cfg`'s
+/// configuration (`calibration-<method>.json`); a method whose recordings
+/// are too few for `cfg`'s false-alarm rate has none.
+pub fn pooled_calibrations(cfg: &EvalConfig, outcomes: &[Outcome]) -> Vec<Calibration> {
+    let mut pooled = Vec::new();
+    for &m in &cfg.methods {
+        let all: Vec<f64> = outcomes
+            .iter()
+            .filter(|o| o.recording.role == Role::Calibration)
+            .filter_map(|o| index_of(o, m).map(|i| i.damage_index))
+            .collect();
+        let sampling = if cfg.decimate <= 1 {
+            "at the full rate".to_string()
+        } else {
+            format!("every {}th sample", cfg.decimate)
+        };
+        if let Ok(c) = Calibration::from_healthy(
+            m,
+            &all,
+            cfg.false_alarm_rate,
+            format!(
+                "simulator: all {} healthy calibration recordings (excitations {:?}, winds {:?} m/s), {sampling}",
+                all.len(),
+                cfg.excitations,
+                cfg.winds,
+            ),
+        ) {
+            pooled.push(cfg.bind(c));
+        }
+    }
+    pooled
 }
 
 /// Runs every recording of `cfg` on the rayon pool, calling `tick` after

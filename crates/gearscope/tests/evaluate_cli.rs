@@ -270,3 +270,67 @@ fn an_evaluation_that_will_not_fit_in_memory_is_refused_before_any_work() {
     );
     assert!(!out.exists());
 }
+
+/// `--calibration-only`: the calibration recordings alone, their pooled
+/// calibration as the full run writes it (the same threshold from the same
+/// indices), the checkpoint kept; the full run into the same directory then
+/// computes only the test recordings.
+#[test]
+fn a_calibration_only_run_writes_the_full_runs_calibration_and_keeps_its_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cal");
+    let out_s = out.to_str().unwrap();
+    let common = [
+        "evaluate",
+        "--calibration-seeds",
+        "2",
+        "--far",
+        "0.34",
+        "--excitations",
+        "1",
+        "--winds",
+        "5,13",
+        "--severities",
+        "0.13",
+        "--decimate",
+        "8",
+        "--methods",
+        "mrdmd",
+        "--threads",
+        "1",
+        "--out",
+        out_s,
+    ];
+    let mut args: Vec<&str> = common.to_vec();
+    args.extend(["--calibration-only", "--seeds", "0"]);
+    let (ok, stdout, stderr) = run(&args);
+    assert!(ok, "{stderr}");
+    assert!(stdout.is_empty(), "{stdout}");
+    assert!(stderr.contains("from 4 healthy recordings"), "{stderr}");
+    assert!(!out.join("evaluation.json").exists());
+    let checkpoint = std::fs::read_to_string(out.join("outcomes.partial.jsonl")).unwrap();
+    assert_eq!(checkpoint.lines().count(), 4);
+    let read = |p: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let only = read(&out.join("calibration-mrdmd.json"));
+    assert_eq!(only["n_healthy"], 4);
+    assert!(
+        only["source"]
+            .as_str()
+            .unwrap()
+            .contains("all 4 healthy calibration recordings (excitations [1], winds [5.0, 13.0] m/s), every 8th sample"),
+        "{only}"
+    );
+    // the full run resumes from the checkpoint: 4 test recordings computed
+    let mut args: Vec<&str> = common.to_vec();
+    args.extend(["--seeds", "1"]);
+    let (ok, _, stderr) = run(&args);
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("resuming from"), "{stderr}");
+    assert!(stderr.contains(": 4 outcomes"), "{stderr}");
+    let full = read(&out.join("calibration-mrdmd.json"));
+    assert_eq!(full["threshold"], only["threshold"]);
+    assert_eq!(full["healthy_indices"], only["healthy_indices"]);
+    assert_eq!(full["configuration"], only["configuration"]);
+}

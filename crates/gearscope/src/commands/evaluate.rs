@@ -85,6 +85,13 @@ pub struct EvaluateArgs {
     /// when one recording's estimated peak exceeds its share.
     #[arg(long)]
     pub memory_budget: Option<String>,
+    /// Compute the healthy calibration recordings only and write
+    /// `OUT/calibration-<method>.json` from them (pooled over the conditions,
+    /// as a full run writes it): how a built-in calibration is made. No test
+    /// recordings, no metrics; the checkpoint is kept, so the full evaluation
+    /// into the same directory continues from it.
+    #[arg(long)]
+    pub calibration_only: bool,
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
@@ -110,7 +117,7 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
     if methods.is_empty() {
         bail!("--methods names no method");
     }
-    if args.seeds == 0 {
+    if args.seeds == 0 && !args.calibration_only {
         bail!("--seeds must be at least 1");
     }
     if args.decimate == 0 || args.decimate > 16 {
@@ -146,7 +153,8 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         )
     })?;
     let cfg = EvalConfig {
-        seeds: args.seeds,
+        // the calibration recordings come first and do not depend on it
+        seeds: if args.calibration_only { 0 } else { args.seeds },
         calibration_seeds: args.calibration_seeds,
         decimate: args.decimate,
         false_alarm_rate: args.far,
@@ -269,6 +277,30 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
     let outcomes = pool.install(|| evaluate::run(&cfg, engine.as_ref(), &reuse, &tick, &keep))?;
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
+    if args.calibration_only {
+        let cals = evaluate::pooled_calibrations(&cfg, &outcomes);
+        if cals.len() < cfg.methods.len() {
+            bail!(
+                "the {} calibration recordings give no calibration at a false-alarm rate of {}",
+                outcomes.len(),
+                cfg.false_alarm_rate
+            );
+        }
+        for c in &cals {
+            let path = args
+                .out
+                .join(format!("calibration-{}.json", c.method.name()));
+            io::write_json(&path, c)?;
+            eprintln!(
+                "wrote {} (threshold {} from {} healthy recordings; {} recordings in {wall:.0} s)",
+                path.display(),
+                c.threshold,
+                c.n_healthy,
+                outcomes.len()
+            );
+        }
+        return Ok(());
+    }
     let ev = evaluate::summarise(&cfg, &outcomes, wall)?;
 
     write_outputs(&args, &ev, &outcomes)?;
