@@ -566,7 +566,19 @@ pub fn run(
     tick: &(dyn Fn() + Sync),
     finished: &(dyn Fn(&Outcome) + Sync),
 ) -> anyhow::Result<Vec<Outcome>> {
-    let recs = recordings(cfg);
+    run_recordings(cfg, &recordings(cfg), engine, reuse, tick, finished)
+}
+
+/// [`run`] on some of `cfg`'s recordings (`evaluate --shard`), in their
+/// order.
+pub fn run_recordings(
+    cfg: &EvalConfig,
+    recs: &[Recording],
+    engine: &dyn TimeDelayMrdmd,
+    reuse: &[Outcome],
+    tick: &(dyn Fn() + Sync),
+    finished: &(dyn Fn(&Outcome) + Sync),
+) -> anyhow::Result<Vec<Outcome>> {
     let all: Vec<anyhow::Result<Outcome>> = recs
         .par_iter()
         .map(|r| {

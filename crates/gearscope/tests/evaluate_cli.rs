@@ -322,6 +322,46 @@ fn a_calibration_only_run_writes_the_full_runs_calibration_and_keeps_its_checkpo
             .contains("all 4 healthy calibration recordings (excitations [1], winds [5.0, 13.0] m/s), every 8th sample"),
         "{only}"
     );
+    // in two parts (--shard), their checkpoints concatenated (with a
+    // recording repeated): the same calibration, nothing recomputed
+    let merged = dir.path().join("merged");
+    std::fs::create_dir_all(&merged).unwrap();
+    let mut lines = String::new();
+    for k in ["1/2", "2/2"] {
+        let part = dir.path().join(format!("part{}", &k[..1]));
+        let mut args: Vec<&str> = common[..common.len() - 1].to_vec();
+        args.extend([part.to_str().unwrap(), "--calibration-only", "--shard", k]);
+        let (ok, _, stderr) = run(&args);
+        assert!(ok, "{stderr}");
+        assert!(
+            stderr.contains(&format!("part {k}: its 2 recordings are in")),
+            "{stderr}"
+        );
+        assert!(!part.join("calibration-mrdmd.json").exists());
+        lines += &std::fs::read_to_string(part.join("outcomes.partial.jsonl")).unwrap();
+    }
+    lines += checkpoint.lines().next().unwrap();
+    lines += "\n";
+    std::fs::write(merged.join("outcomes.partial.jsonl"), &lines).unwrap();
+    let mut args: Vec<&str> = common[..common.len() - 1].to_vec();
+    args.extend([merged.to_str().unwrap(), "--calibration-only"]);
+    let (ok, _, stderr) = run(&args);
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains(": 5 outcomes"), "{stderr}");
+    assert_eq!(
+        std::fs::read_to_string(merged.join("outcomes.partial.jsonl")).unwrap(),
+        lines,
+        "nothing is recomputed"
+    );
+    let sharded = read(&merged.join("calibration-mrdmd.json"));
+    assert_eq!(sharded["threshold"], only["threshold"]);
+    assert_eq!(sharded["healthy_indices"], only["healthy_indices"]);
+    let (ok, _, stderr) = run(&["evaluate", "--shard", "3/2", "--out", out_s]);
+    assert!(
+        !ok && stderr.contains("--shard takes K/N with 1 <= K <= N"),
+        "{stderr}"
+    );
+
     // the full run resumes from the checkpoint: 4 test recordings computed
     let mut args: Vec<&str> = common.to_vec();
     args.extend(["--seeds", "1"]);

@@ -92,9 +92,32 @@ pub struct EvaluateArgs {
     /// into the same directory continues from it.
     #[arg(long)]
     pub calibration_only: bool,
+    /// Compute only the K-th of N interleaved parts of the recordings
+    /// (`K/N`, K from 1: recordings K, K + N, K + 2N, … of the protocol's
+    /// order) into the checkpoint, and stop there: several processes or
+    /// machines split a long evaluation, each into its own directory; their
+    /// `outcomes.partial.jsonl` files of the same configuration concatenated
+    /// into one directory are what a run without `--shard` resumes from (a
+    /// recording in two of them counts once).
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// `K/N` of `--shard`, 1 ≤ K ≤ N.
+fn parse_shard(s: &str) -> anyhow::Result<(usize, usize)> {
+    let parsed = s.split_once('/').and_then(|(k, n)| {
+        Some((
+            k.trim().parse::<usize>().ok()?,
+            n.trim().parse::<usize>().ok()?,
+        ))
+    });
+    match parsed {
+        Some((k, n)) if n >= 1 && (1..=n).contains(&k) => Ok((k, n)),
+        _ => bail!("--shard takes K/N with 1 <= K <= N (for example 1/2), got {s:?}"),
+    }
 }
 
 fn parse_method(s: &str) -> anyhow::Result<Method> {
@@ -117,6 +140,7 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
     if methods.is_empty() {
         bail!("--methods names no method");
     }
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     if args.seeds == 0 && !args.calibration_only {
         bail!("--seeds must be at least 1");
     }
@@ -242,7 +266,13 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         io::append_json_line(&checkpoint, &line, &checkpoint_path);
     };
 
-    let total = evaluate::recordings(&cfg).len();
+    let recordings: Vec<evaluate::Recording> = evaluate::recordings(&cfg)
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| shard.is_none_or(|(k, n)| i % n == k - 1))
+        .map(|(_, r)| r)
+        .collect();
+    let total = recordings.len();
     let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr())
     } else {
@@ -274,9 +304,18 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         .num_threads(args.threads.unwrap_or(0))
         .build()
         .context("cannot start the worker threads")?;
-    let outcomes = pool.install(|| evaluate::run(&cfg, engine.as_ref(), &reuse, &tick, &keep))?;
+    let outcomes = pool.install(|| {
+        evaluate::run_recordings(&cfg, &recordings, engine.as_ref(), &reuse, &tick, &keep)
+    })?;
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
+    if let Some((k, n)) = shard {
+        eprintln!(
+            "part {k}/{n}: its {total} recordings are in {} ({wall:.0} s); the run without --shard over the concatenated checkpoints writes the evaluation",
+            checkpoint_path.display()
+        );
+        return Ok(());
+    }
     if args.calibration_only {
         let cals = evaluate::pooled_calibrations(&cfg, &outcomes);
         if cals.len() < cfg.methods.len() {
