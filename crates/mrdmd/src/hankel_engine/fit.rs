@@ -211,63 +211,66 @@ pub(super) fn fit_bin(
                 explicit("the Gram's eigenvalues do not resolve the rank")?,
                 Fit::ExplicitData,
             ),
-            Some(solved) => match solved.gram_error {
-                None => (solved, Fit::Krylov),
-                Some(delta) => {
-                    let check = (delta, force > Force::No);
-                    match gram_slow_error(ops, corr, &data, options, &solved, check) {
-                        SlowCheck::Resolved(e) => {
-                            slow_error = e;
-                            let fit = if solved.deflation.is_some() {
-                                Fit::Deflated
-                            } else {
-                                Fit::Gram
-                            };
-                            (solved, fit)
-                        }
-                        SlowCheck::Boundary => {
-                            // first the deflated Gram, whose error below the
-                            // Gram's leading directions is far smaller
-                            let why = "an eigenvalue of Ã is within the Gram's error of the slow-mode boundary";
-                            let refit = if solved.deflation.is_none() && force == Force::No {
-                                if let Beside::Speculative(flag) = beside {
-                                    // as in `solve_by_gram`: not beside another fit
-                                    flag.store(true, std::sync::atomic::Ordering::Relaxed);
-                                    None
+            Some(solved) => {
+                match solved.gram_error {
+                    None => (solved, Fit::Krylov),
+                    Some(delta) => {
+                        let check = (delta, force > Force::No);
+                        match gram_slow_error(ops, corr, &data, options, &solved, check) {
+                            SlowCheck::Resolved(e) => {
+                                slow_error = e;
+                                let fit = if solved.deflation.is_some() {
+                                    Fit::Deflated
                                 } else {
-                                    if trace_on() {
-                                        eprintln!("mrdmd trace: level {level} bin {index}: {why}; refit from the deflated Gram");
-                                    }
-                                    solve_by_gram(
-                                        ops,
-                                        corr,
-                                        &data,
-                                        options,
-                                        (level, index),
-                                        (mode, Beside::Nothing),
-                                        &trace,
-                                        true,
-                                    )?
-                                    .filter(|s| s.deflation.is_some())
-                                    .and_then(|s| {
-                                        let delta = s.gram_error?;
-                                        match gram_slow_error(
+                                    Fit::Gram
+                                };
+                                (solved, fit)
+                            }
+                            SlowCheck::Boundary => {
+                                // first the deflated Gram, whose error below the
+                                // Gram's leading directions is far smaller
+                                let why = "an eigenvalue of Ã is within the Gram's error of the slow-mode boundary";
+                                let mut refit_tried = false;
+                                let refit = if solved.deflation.is_none() && force == Force::No {
+                                    if let Beside::Speculative(flag) = beside {
+                                        // as in `solve_by_gram`: not beside another fit
+                                        flag.store(true, std::sync::atomic::Ordering::Relaxed);
+                                        None
+                                    } else {
+                                        if trace_on() {
+                                            eprintln!("mrdmd trace: level {level} bin {index}: {why}; refit from the deflated Gram");
+                                        }
+                                        refit_tried = true;
+                                        solve_by_gram(
                                             ops,
                                             corr,
                                             &data,
                                             options,
-                                            &s,
-                                            (delta, false),
-                                        ) {
-                                            SlowCheck::Resolved(e) => Some((s, e)),
-                                            _ => None,
-                                        }
-                                    })
-                                }
-                            } else {
-                                None
-                            };
-                            match refit {
+                                            (level, index),
+                                            (mode, Beside::Nothing),
+                                            &trace,
+                                            true,
+                                        )?
+                                        .filter(|s| s.deflation.is_some())
+                                        .and_then(|s| {
+                                            let delta = s.gram_error?;
+                                            match gram_slow_error(
+                                                ops,
+                                                corr,
+                                                &data,
+                                                options,
+                                                &s,
+                                                (delta, false),
+                                            ) {
+                                                SlowCheck::Resolved(e) => Some((s, e)),
+                                                _ => None,
+                                            }
+                                        })
+                                    }
+                                } else {
+                                    None
+                                };
+                                match refit {
                                 _ if beside.cancelled() => (
                                     Solved::without_modes(Mat::zeros(nx, 0), Vec::new(), Some(0.0)),
                                     Fit::Gram,
@@ -276,34 +279,39 @@ pub(super) fn fit_bin(
                                     slow_error = e;
                                     (s, Fit::Deflated)
                                 }
+                                None if refit_tried => (
+                                    explicit("the deflated refit does not resolve the slow modes either")?,
+                                    Fit::ExplicitData,
+                                ),
                                 None => (explicit(why)?, Fit::ExplicitData),
                             }
-                        }
-                        SlowCheck::TooLarge
-                            if force == Force::Explicit
-                                || solved.deflation.is_some()
-                                || !subspace_refit_pays(len, solved.sigma.len()) =>
-                        {
-                            (
-                                explicit("the Gram does not resolve the slow modes")?,
-                                Fit::ExplicitData,
-                            )
-                        }
-                        SlowCheck::TooLarge => {
-                            let refined =
-                                confirm_in_gram_subspace(ops, corr, &data, options, &solved);
-                            trace.mark("refit in the Gram's subspace");
-                            match refined {
+                            }
+                            SlowCheck::TooLarge
+                                if force == Force::Explicit
+                                    || solved.deflation.is_some()
+                                    || !subspace_refit_pays(len, solved.sigma.len()) =>
+                            {
+                                (
+                                    explicit("the Gram does not resolve the slow modes")?,
+                                    Fit::ExplicitData,
+                                )
+                            }
+                            SlowCheck::TooLarge => {
+                                let refined =
+                                    confirm_in_gram_subspace(ops, corr, &data, options, &solved);
+                                trace.mark("refit in the Gram's subspace");
+                                match refined {
                             Some(refit) => (refit, Fit::Refined),
                             None => (
                                 explicit("the refit in the Gram's subspace does not confirm the slow modes")?,
                                 Fit::ExplicitData,
                             ),
                         }
+                            }
                         }
                     }
                 }
-            },
+            }
         }
     };
     let Solved {
