@@ -107,7 +107,9 @@ def test_detect_cli_reports_the_index_and_an_honest_verdict(run_cli, tmp_path):
     # verdict says so instead of borrowing another configuration's threshold
     assert s["verdict"] == "uncalibrated"
     assert s["threshold"] is None
-    assert "samples is 10051 in the calibration but 6000 here" in s["verdict_reason"]
+    # the nearest built-in calibration (fewest differing fields) is named:
+    # the paper's, whose sampling interval 0.015 is this signal's
+    assert "samples is 40201 in the calibration but 6000 here" in s["verdict_reason"]
     assert s["configuration"]["delay"] == 4800 and s["configuration"]["samples"] == 6000
     # the index in summary.json is the kurtosis of the squared envelope written
     amp = np.load(out / "amplitude.npy")

@@ -10,9 +10,12 @@
 //!   (turbulence seeds 10000–10018, disjoint from the evaluation's test
 //!   seeds 0–19 and from every test).
 //!
-//! The paper's own configuration (40201 samples, d = 32000, max_level 11)
-//! has no built-in calibration yet (docs/detection.md says why and how to
-//! make one); runs in it are `uncalibrated` unless `--calibration` is given.
+//! - `calibration-mrdmd-paper.json`: the paper's own configuration (the
+//!   simulator's 40201 samples at Δt = 0.015, d = 32000, max_level 11,
+//!   optimal hard threshold), pooled over the 38 healthy calibration
+//!   recordings of the full-rate evaluation (excitation 1, 5 and 13 m/s,
+//!   turbulence seeds 10000–10018), made by `gearscope evaluate --decimate 1
+//!   --excitations 1 --winds 5,13 --calibration-only`.
 
 use anyhow::Context;
 
@@ -20,10 +23,16 @@ use super::calibrate::Calibration;
 
 /// The built-in calibrations, in order of preference.
 pub fn builtin_calibrations() -> anyhow::Result<Vec<Calibration>> {
-    let files = [(
-        "calibration-mrdmd-grid-every4th.json",
-        include_str!("../../assets/calibration-mrdmd-grid-every4th.json"),
-    )];
+    let files = [
+        (
+            "calibration-mrdmd-grid-every4th.json",
+            include_str!("../../assets/calibration-mrdmd-grid-every4th.json"),
+        ),
+        (
+            "calibration-mrdmd-paper.json",
+            include_str!("../../assets/calibration-mrdmd-paper.json"),
+        ),
+    ];
     files
         .iter()
         .map(|(name, text)| {
@@ -47,6 +56,27 @@ mod tests {
             assert_eq!(cfg.detector, super::super::configuration::DETECTOR_VERSION);
             assert!(c.n_healthy >= 19);
         }
+    }
+
+    /// The paper-scale calibration is the full-rate evaluation's
+    /// configuration, which is `detect`'s default on the simulator's output
+    /// (40201 samples at Δt = 0.015: d = round(0.796 n) = 32000, max_level
+    /// 11), and comes from 19 recordings of each wind speed.
+    #[test]
+    fn the_paper_calibration_is_the_full_rate_evaluations_configuration() {
+        let paper = &builtin_calibrations().unwrap()[1];
+        let produced = EvalConfig {
+            decimate: 1,
+            ..EvalConfig::default()
+        }
+        .mrdmd_configuration();
+        let cc = paper.configuration.as_ref().unwrap();
+        assert_eq!(produced.mismatches(cc), vec![], "{produced:?}");
+        assert_eq!((cc.samples, cc.delay, cc.max_level), (40201, 32000, 11));
+        assert_eq!(paper.n_healthy, 38);
+        assert!(paper
+            .source
+            .contains("winds [5.0, 13.0] m/s), at the full rate"));
     }
 
     #[test]
