@@ -520,6 +520,11 @@ pub fn summarise(
 /// configuration (`calibration-<method>.json`); a method whose recordings
 /// are too few for `cfg`'s false-alarm rate has none.
 pub fn pooled_calibrations(cfg: &EvalConfig, outcomes: &[Outcome]) -> Vec<Calibration> {
+    let sampling = if cfg.decimate <= 1 {
+        "at the full rate".to_string()
+    } else {
+        format!("every {}th sample", cfg.decimate)
+    };
     let mut pooled = Vec::new();
     for &m in &cfg.methods {
         let all: Vec<f64> = outcomes
@@ -527,11 +532,6 @@ pub fn pooled_calibrations(cfg: &EvalConfig, outcomes: &[Outcome]) -> Vec<Calibr
             .filter(|o| o.recording.role == Role::Calibration)
             .filter_map(|o| index_of(o, m).map(|i| i.damage_index))
             .collect();
-        let sampling = if cfg.decimate <= 1 {
-            "at the full rate".to_string()
-        } else {
-            format!("every {}th sample", cfg.decimate)
-        };
         if let Ok(c) = Calibration::from_healthy(
             m,
             &all,

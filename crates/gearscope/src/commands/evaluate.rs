@@ -325,11 +325,7 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
                 cfg.false_alarm_rate
             );
         }
-        for c in &cals {
-            let path = args
-                .out
-                .join(format!("calibration-{}.json", c.method.name()));
-            io::write_json(&path, c)?;
+        for (c, path) in cals.iter().zip(write_calibrations(&args.out, &cals)?) {
             eprintln!(
                 "wrote {} (threshold {} from {} healthy recordings; {} recordings in {wall:.0} s)",
                 path.display(),
@@ -354,6 +350,20 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         ev.median_recording_seconds
     );
     Ok(())
+}
+
+/// Writes each pooled calibration to `OUT/calibration-METHOD.json`; the paths.
+fn write_calibrations(
+    out: &std::path::Path,
+    cals: &[crate::detection::calibrate::Calibration],
+) -> anyhow::Result<Vec<PathBuf>> {
+    let mut paths = Vec::new();
+    for c in cals {
+        let path = out.join(format!("calibration-{}.json", c.method.name()));
+        io::write_json(&path, c)?;
+        paths.push(path);
+    }
+    Ok(paths)
 }
 
 fn write_outputs(args: &EvaluateArgs, ev: &Evaluation, outcomes: &[Outcome]) -> anyhow::Result<()> {
@@ -405,10 +415,7 @@ fn write_outputs(args: &EvaluateArgs, ev: &Evaluation, outcomes: &[Outcome]) -> 
     );
     io::write_atomic(out.join("table.md"), md.as_bytes())?;
 
-    // pooled calibrations
-    for c in &ev.pooled_calibration {
-        io::write_json(out.join(format!("calibration-{}.json", c.method.name())), c)?;
-    }
+    write_calibrations(out, &ev.pooled_calibration)?;
 
     // ROC figures per wind speed, pooled over the wind's scenarios
     for &w in &ev.config.winds {
