@@ -322,6 +322,82 @@ pub struct Metrics {
     pub located_within_5deg: Option<f64>,
 }
 
+impl Metrics {
+    /// The healthy test recordings above the threshold, recovered from the
+    /// rate (`k/n` exactly), and the exact (Clopper–Pearson) 95 % interval
+    /// of the false-alarm rate they measure; `None` without healthy test
+    /// recordings.
+    pub fn false_alarm_interval(&self) -> Option<(usize, (f64, f64))> {
+        if self.n_healthy == 0 || self.false_alarm_rate.is_nan() {
+            return None;
+        }
+        let k = (self.false_alarm_rate * self.n_healthy as f64).round() as usize;
+        Some((k, clopper_pearson(k, self.n_healthy, 0.95)))
+    }
+}
+
+/// `P(X ≤ k)` for `X ~ Binomial(n, p)`, summed in log space term by term
+/// (`n` up to a few thousand recordings).
+fn binomial_cdf(k: usize, n: usize, p: f64) -> f64 {
+    if p <= 0.0 {
+        return 1.0;
+    }
+    if p >= 1.0 {
+        return if k >= n { 1.0 } else { 0.0 };
+    }
+    let (lp, lq) = (p.ln(), (-p).ln_1p());
+    let mut ln_choose = 0.0;
+    let mut sum = 0.0;
+    for i in 0..=k.min(n) {
+        if i > 0 {
+            ln_choose += ((n - i + 1) as f64 / i as f64).ln();
+        }
+        sum += (ln_choose + i as f64 * lp + (n - i) as f64 * lq).exp();
+    }
+    sum.min(1.0)
+}
+
+/// The exact (Clopper–Pearson) two-sided interval of a binomial
+/// proportion at confidence `level`, for `k` successes in `n` trials: the
+/// `p` with `P(X ≥ k; p) = (1 − level)/2` and `P(X ≤ k; p) = (1 −
+/// level)/2` (`0` for `k = 0`, `1` for `k = n`), by bisection on the
+/// binomial tail (monotone in `p`); scipy's `binomtest(k, n)
+/// .proportion_ci(method="exact")`. Hand-written: a beta quantile is the
+/// only thing it needs, not worth a statistics crate.
+pub fn clopper_pearson(k: usize, n: usize, level: f64) -> (f64, f64) {
+    assert!(n > 0 && k <= n, "{k} of {n}");
+    let tail = 0.5 * (1.0 - level);
+    // the root of a function of p that decreases from + to −
+    let root = |f: &dyn Fn(f64) -> f64| {
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if f(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    // P(X ≥ k; p) = 1 − P(X ≤ k − 1; p) grows with p
+    let lower = if k == 0 {
+        0.0
+    } else {
+        root(&|p| tail - (1.0 - binomial_cdf(k - 1, n, p)))
+    };
+    // P(X ≤ k; p) falls with p
+    let upper = if k == n {
+        1.0
+    } else {
+        root(&|p| binomial_cdf(k, n, p) - tail)
+    };
+    (lower, upper)
+}
+
 /// Per-scenario and pooled results of an evaluation.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Evaluation {
@@ -707,7 +783,16 @@ fn metrics_cells(wind: &str, m: &Metrics) -> Vec<String> {
         m.method.name().to_string(),
         format!("{:.3} / {:.3}", m.auc, m.auc_min),
         pct(m.detection_rate),
-        pct(m.false_alarm_rate),
+        match m.false_alarm_interval() {
+            Some((k, (lo, hi))) => format!(
+                "{} ({k}/{}; 95 % interval {:.1}–{:.1} %)",
+                pct(m.false_alarm_rate),
+                m.n_healthy,
+                100.0 * lo,
+                100.0 * hi
+            ),
+            None => pct(m.false_alarm_rate),
+        },
         m.angle_error_median
             .map(|v| format!("{v:.1}°"))
             .unwrap_or_else(|| "–".into()),
@@ -892,6 +977,54 @@ mod tests {
         assert_eq!(t.rows.len(), 8);
         assert!(t.rows.iter().all(|r| r.len() == t.header.len()));
         assert!(t.rows.iter().any(|r| r[1] == "mrdmd"));
+    }
+
+    /// Known answers: scipy 1.x `binomtest(k, n).proportion_ci(
+    /// confidence_level=0.95, method="exact")`, and the closed forms at
+    /// `k = 0` (`1 − 0.025^{1/n}`) and `k = n`. Bisection to the last
+    /// bits, so `10⁻¹²` is the beta quantile's own accuracy with margin.
+    #[test]
+    fn clopper_pearson_is_scipys_exact_interval() {
+        let known = [
+            (3, 40, 0.015742179851041527, 0.20386474873289898),
+            (1, 20, 0.0012650894979560339, 0.24873276277202772),
+            (6, 60, 0.03759126910832449, 0.2050577367084333),
+            (12, 100, 0.06356890256102586, 0.20023568362003882),
+            (2, 40, 0.006113646599346682, 0.16919686395941763),
+            (0, 40, 0.0, 0.08809730287880335),
+            (40, 40, 0.9119026971211966, 1.0),
+        ];
+        for (k, n, lo, hi) in known {
+            let (a, b) = clopper_pearson(k, n, 0.95);
+            assert!((a - lo).abs() < 1e-12, "{k}/{n}: {a} against {lo}");
+            assert!((b - hi).abs() < 1e-12, "{k}/{n}: {b} against {hi}");
+        }
+        for n in [1usize, 7, 19, 200] {
+            let (_, b) = clopper_pearson(0, n, 0.95);
+            let closed = 1.0 - 0.025f64.powf(1.0 / n as f64);
+            assert!((b - closed).abs() < 1e-12, "{n}: {b} against {closed}");
+        }
+        // the interval holds the rate and narrows with n
+        let (a1, b1) = clopper_pearson(2, 40, 0.95);
+        let (a2, b2) = clopper_pearson(20, 400, 0.95);
+        assert!(a1 < 0.05 && 0.05 < b1 && a2 > a1 && b2 < b1);
+    }
+
+    #[test]
+    fn the_headline_row_states_the_false_alarms_and_their_interval() {
+        let m = Metrics {
+            method: Method::Mrdmd,
+            n_cracked: 40,
+            n_healthy: 40,
+            detection_rate: 1.0,
+            false_alarm_rate: 2.0 / 40.0,
+            auc: 1.0,
+            auc_min: 1.0,
+            angle_error_median: Some(1.0),
+            located_within_5deg: Some(1.0),
+        };
+        let cells = metrics_cells("5 m/s", &m);
+        assert_eq!(cells[4], "5 % (2/40; 95 % interval 0.6–16.9 %)");
     }
 
     #[test]
@@ -1083,7 +1216,9 @@ mod tests {
         assert_eq!(m.located_within_5deg, Some(0.75));
         let table = markdown_table(&ev);
         assert!(
-            table.contains("| 5 m/s | mrdmd | 0.938 / 0.938 | 75 % | 25 % | 2.0° | 75 % |"),
+            table.contains(
+                "| 5 m/s | mrdmd | 0.938 / 0.938 | 75 % | 25 % (1/4; 95 % interval 0.6–80.6 %) | 2.0° | 75 % |"
+            ),
             "{table}"
         );
     }
