@@ -250,6 +250,24 @@ pub(super) fn gram_slow_error(
             let e = model
                 .bilinear(&za, &wa, &solved.sigma)
                 .max(model.diagonal_and_mixed(&za, &ca, &solved.sigma) / bk);
+            if trace_on() && e > SLOW_MODE_TOLERANCE {
+                // which block of the error model sets this slow mode's error
+                let t = model.terms(&za, &wa, &solved.sigma);
+                let diag = model.diagonal_and_mixed(&za, &ca, &solved.sigma)
+                    - model.terms(&za, &ca, &solved.sigma)[2];
+                eprintln!(
+                    "mrdmd trace:   slow mode {k} (|λ| {:.9}, |b| {:.2e}): eigenvalue error's terms: Gram block {:.2e}, deflated block {:.2e}, across {:.2e}; amplitude's: diagonal {:.2e}, across {:.2e} (relative to |b|); |z_S| {:.2e}, |z_W| {:.2e}",
+                    solved.eigenvalues[k].norm(),
+                    bk,
+                    t[0],
+                    t[1],
+                    t[2],
+                    diag / bk,
+                    model.terms(&za, &ca, &solved.sigma)[2] / bk,
+                    za[..model.k].iter().map(|v| v * v).sum::<f64>().sqrt(),
+                    za[model.k..].iter().map(|v| v * v).sum::<f64>().sqrt(),
+                );
+            }
             rel = rel.max(if e.is_finite() { e } else { f64::INFINITY });
             continue;
         }
