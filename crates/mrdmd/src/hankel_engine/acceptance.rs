@@ -247,14 +247,13 @@ pub(super) fn gram_slow_error(
             let wa: Vec<f64> = (0..r).map(|l| solved.w[(l, k)].norm()).collect();
             let ca: Vec<f64> = (0..r).map(|l| c[l].norm()).collect();
             let bk = solved.amps[k].norm().max(f64::MIN_POSITIVE);
-            let e = model
-                .bilinear(&za, &wa, &solved.sigma)
-                .max(model.diagonal_and_mixed(&za, &ca, &solved.sigma) / bk);
+            let amplitude = model.diagonal_and_mixed(&za, &ca, &solved.sigma);
+            let e = model.bilinear(&za, &wa, &solved.sigma).max(amplitude / bk);
             if trace_on() && e > SLOW_MODE_TOLERANCE {
                 // which block of the error model sets this slow mode's error
                 let t = model.terms(&za, &wa, &solved.sigma);
-                let diag = model.diagonal_and_mixed(&za, &ca, &solved.sigma)
-                    - model.terms(&za, &ca, &solved.sigma)[2];
+                let across = model.terms(&za, &ca, &solved.sigma)[2];
+                let norm = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>().sqrt();
                 eprintln!(
                     "mrdmd trace:   slow mode {k} (|λ| {:.9}, |b| {:.2e}): eigenvalue error's terms: Gram block {:.2e}, deflated block {:.2e}, across {:.2e}; amplitude's: diagonal {:.2e}, across {:.2e} (relative to |b|); |z_S| {:.2e}, |z_W| {:.2e}",
                     solved.eigenvalues[k].norm(),
@@ -262,10 +261,10 @@ pub(super) fn gram_slow_error(
                     t[0],
                     t[1],
                     t[2],
-                    diag / bk,
-                    model.terms(&za, &ca, &solved.sigma)[2] / bk,
-                    za[..model.k].iter().map(|v| v * v).sum::<f64>().sqrt(),
-                    za[model.k..].iter().map(|v| v * v).sum::<f64>().sqrt(),
+                    (amplitude - across) / bk,
+                    across / bk,
+                    norm(&za[..model.k]),
+                    norm(&za[model.k..]),
                 );
             }
             rel = rel.max(if e.is_finite() { e } else { f64::INFINITY });
