@@ -321,7 +321,14 @@ fn a_memory_budget_below_the_estimate_refuses_before_any_work() {
     for level in summary["levels"].as_array().unwrap() {
         let fit = level["bins"][0]["fit"].as_str().unwrap();
         assert!(
-            ["gram", "deflated", "refined", "explicit"].contains(&fit),
+            [
+                "gram",
+                "deflated",
+                "refined",
+                "deflated-refined",
+                "explicit"
+            ]
+            .contains(&fit),
             "{fit}"
         );
     }

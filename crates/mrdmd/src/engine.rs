@@ -107,6 +107,10 @@ pub enum Fit {
     /// explicit data in the Gram's subspace, where the Gram's own error
     /// estimate is too large and the refit confirms the slow modes.
     Refined,
+    /// The `hankel` engine's deflated fit refined by Rayleigh–Ritz in its
+    /// own subspace (Cholesky QR of its images), where the deflated fit's
+    /// error estimate is too large and the refit confirms the slow modes.
+    DeflatedRefined,
     /// The `hankel` engine from the bin's explicit data (QR, then the SVD of
     /// `R`), where the Gram does not resolve the answer.
     ExplicitData,
@@ -118,7 +122,8 @@ pub enum Fit {
 }
 
 impl Fit {
-    /// A short name (`svd`, `gram`, `krylov`, `deflated`, `refined`, `explicit`, `rows`).
+    /// A short name (`svd`, `gram`, `krylov`, `deflated`, `refined`,
+    /// `deflated-refined`, `explicit`, `rows`).
     pub fn name(self) -> &'static str {
         match self {
             Fit::Svd => "svd",
@@ -126,6 +131,7 @@ impl Fit {
             Fit::Krylov => "krylov",
             Fit::Deflated => "deflated",
             Fit::Refined => "refined",
+            Fit::DeflatedRefined => "deflated-refined",
             Fit::ExplicitData => "explicit",
             Fit::Rows => "rows",
         }

@@ -977,6 +977,32 @@ fn deflated_fits_near_the_slow_mode_boundary_match_dense() {
     assert!(compared >= 1, "no well-conditioned case");
 }
 
+/// A deflated fit whose slow modes its error model does not resolve is
+/// refitted in its own subspace (`fit: "deflated-refined"`) and matches
+/// the dense engine: a tone 10 % inside the level-0 slow-mode boundary on a
+/// low-noise signal, where the deflated fit's slow reconstructions were
+/// 10⁻⁴–10⁻³ of the residual from the explicit fit's and the refit's
+/// within 4·10⁻¹¹ (both mode kinds, two amplitudes).
+#[test]
+fn deflated_refits_in_their_own_subspace_match_dense() {
+    let (n, d) = (3000, 2000);
+    let mut compared = 0;
+    for amplitude in [0.3, 0.03] {
+        for modes in [ModeKind::Projected, ModeKind::Exact] {
+            let y = tone_at_the_boundary(n, d, -0.1, amplitude, 3);
+            let Some((fits, ok, e)) = near_boundary_case(&y, d, modes) else {
+                continue;
+            };
+            let what = format!("amplitude {amplitude} {modes:?}");
+            eprintln!("{what}: fits {fits:?}, r_0 {e:.1e}");
+            assert_eq!(fits[0], "deflated-refined", "{what}");
+            assert!(ok && e < 1e-9, "{what}: differs from dense (r_0 {e:.1e})");
+            compared += 1;
+        }
+    }
+    assert!(compared >= 2, "only {compared} well-conditioned cases");
+}
+
 /// The sweep behind [`deflated_fits_near_the_slow_mode_boundary_match_dense`]:
 /// relative distances `±10⁻¹ … ±10⁻⁴` from the boundary, four seeds, two
 /// amplitudes, projected and exact modes. Run by hand

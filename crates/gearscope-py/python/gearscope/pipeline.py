@@ -50,7 +50,7 @@ class LevelSummary:
     """Level ``l`` of the mrDMD as ``r_i`` sees it: the bin holding snapshot
     ``i`` (of ``bins_total = 2^l``), its retained rank, number of slow modes,
     how it was fitted (``svd``, ``gram``, ``krylov``, ``refined``,
-    ``explicit``, ``deflated``), ``σ_r/σ_1`` and the slow eigenvalues ``λ``."""
+    ``explicit``, ``deflated``, ``deflated-refined``), ``σ_r/σ_1`` and the slow eigenvalues ``λ``."""
 
     level: int
     bins_total: int

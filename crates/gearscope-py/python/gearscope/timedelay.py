@@ -37,7 +37,7 @@ class Bin:
     """One fitted bin of the mrDMD: level ``l``, index ``j`` in the level,
     its snapshots ``start .. start + len``, the retained SVD rank, how it was
     computed (``fit``: ``svd``, ``gram``, ``krylov``, ``refined``,
-    ``explicit``, ``deflated``), ``σ_r/σ_1`` of the retained singular values,
+    ``explicit``, ``deflated``, ``deflated-refined``), ``σ_r/σ_1`` of the retained singular values,
     all DMD eigenvalues ``λ`` and the slow ones with their amplitudes ``b``
     (``slow_modes``: the slow modes ``φ`` as columns, when requested)."""
 

@@ -13,7 +13,7 @@
 
 use faer::{c64, Mat};
 
-use super::explicit::solve_in_subspace;
+use super::explicit::{solve_in_own_subspace, solve_in_subspace};
 use super::fit::{basis_column, slow_indices, unit_column, Solved};
 use super::gram::{BinData, Correction};
 use super::ops::HankelOps;
@@ -406,6 +406,76 @@ pub(super) fn confirm_in_gram_subspace(
     slow_fits_agree(ops, corr, data, options, &narrow, &wide, &what).then_some(wide)
 }
 
+/// The refit of a deflated fit ([`super::refine`]) whose estimated
+/// slow-mode error is too large, in the fit's own subspace
+/// ([`solve_in_own_subspace`]), where the subspace is resolved; `None`
+/// otherwise (then the caller takes the explicit data). The refit removes
+/// what the error model bounds — the mixing of the basis' directions (the
+/// Gram block, the deflated block, the coupling across the split) — but
+/// not an error of the subspace itself. So it is accepted where the angle
+/// by which the top-`r` right singular subspace of the data can leave
+/// `span [V_S, W]` — `δ₂/(σ_r² − μ_{r+1})` for the deflated directions
+/// (`δ₂` the deflated Gram's error, `μ_{r+1}` its first eigenvalue not
+/// retained) plus `δ/(σ_k² − μ_{r+1})` for the Gram's `k` leading
+/// directions — is at most [`CUT_ANGLE_LIMIT`], and the refit has the
+/// deflated fit's slow-mode count (which the deflated fit resolved).
+/// Unlike [`confirm_in_gram_subspace`] it does not ask the refit to agree
+/// with the fit it replaces: on the randomised near-boundary cases where
+/// this path runs, the deflated fit's slow reconstructions were up to
+/// `5·10⁻⁴` of the residual from the explicit fit's — its estimate was
+/// right — and the refit's within `4·10⁻¹¹` (docs/engine.md).
+pub(super) fn confirm_deflated_in_own_subspace(
+    ops: &HankelOps,
+    corr: &[Correction],
+    data: &BinData,
+    options: &MrdmdOptions,
+    fit: &Solved,
+) -> Option<Solved> {
+    let model = fit.deflation.as_ref()?;
+    let r = fit.sigma.len();
+    if model.k == 0 || model.k > r {
+        return None;
+    }
+    let next = fit.next_eigenvalue.max(0.0);
+    let gap = |s: f64| s * s - next;
+    let (gap_r, gap_k) = (gap(fit.sigma[r - 1]), gap(fit.sigma[model.k - 1]));
+    let angle = if gap_r > 0.0 && gap_k > 0.0 {
+        model.delta2 / gap_r + model.delta / gap_k
+    } else {
+        f64::INFINITY
+    };
+    if trace_on() {
+        eprintln!(
+            "mrdmd trace: refit in the deflated fit's own subspace ({} columns, rank {r}): angle at the rank cut {angle:.1e} (limit {CUT_ANGLE_LIMIT:.0e})",
+            data.len
+        );
+    }
+    if !(angle <= CUT_ANGLE_LIMIT) {
+        return None;
+    }
+    let refit = solve_in_own_subspace(ops, corr, data, options, fit).ok()??;
+    // the deflated fit resolved the slow-mode boundary (`gram_slow_error`
+    // found no eigenvalue within its error of it), so its slow-mode count
+    // stands; its slow modes' values are what the refit corrects
+    let (n_fit, n_refit) = (
+        slow_indices(&fit.eigenvalues, options.max_cycles, data.len).len(),
+        slow_indices(&refit.eigenvalues, options.max_cycles, data.len).len(),
+    );
+    if n_fit != n_refit {
+        if trace_on() {
+            eprintln!(
+                "mrdmd trace: refit: {n_refit} slow modes against the deflated fit's {n_fit}"
+            );
+        }
+        return None;
+    }
+    if trace_on() {
+        // how far the deflated fit was off (shown, not a condition)
+        slow_fits_agree(ops, corr, data, options, fit, &refit, "the deflated fit's");
+    }
+    Some(refit)
+}
+
 /// Whether the refit `refit` confirms the fit `other` of the same bin: the
 /// same slow-mode count and slow reconstructions (bin columns `0` and
 /// `L − 1`) within [`SLOW_MODE_TOLERANCE`] of the refit's first-column
@@ -441,7 +511,7 @@ fn slow_fits_agree(
     let bound = SLOW_MODE_TOLERANCE * nres;
     if trace_on() {
         eprintln!(
-            "mrdmd trace: refit in the Gram's subspace ({} columns, rank {}): slow reconstructions differ from {what} by {measured:.1e} (tolerance {bound:.1e})",
+            "mrdmd trace: refit ({} columns, rank {}): slow reconstructions differ from {what} by {measured:.1e} (tolerance {bound:.1e})",
             data.len,
             refit.sigma.len()
         );

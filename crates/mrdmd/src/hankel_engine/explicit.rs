@@ -67,6 +67,17 @@ pub(super) struct RowSpace {
     pub(super) basis: Mat<f64>,
 }
 
+impl RowSpace {
+    /// The modes' basis times `a` (`r × c`), in row space (`(d+1) × c`).
+    pub(super) fn times(&self, a: &Mat<f64>) -> Mat<f64> {
+        let b: Mat<f64> = &self.basis * a;
+        match &self.q {
+            Some(q) => q.apply(b.as_ref()),
+            None => b,
+        }
+    }
+}
+
 /// The Householder QR `D = Q R` of a bin's data `D` (`m × L`): `R`
 /// (`min(m, L) × L`, upper trapezoidal) and `Q` as its reflectors (never
 /// formed). `D` is consumed (the factorisation runs in place; its storage
@@ -217,15 +228,27 @@ fn dmd_in_factor(
         }
     }
     let atilde: Mat<f64> = u.transpose() * &yv;
-    let (eigenvalues, w, rf) = eigen_unit_real_form(atilde.as_ref())?;
     let (sb, basis) = match modes {
         ModeKind::Projected => (None, u),
         ModeKind::Exact => (Some(yv.transpose() * &yv), yv.as_ref()),
     };
     let bx: Vec<f64> = (0..r).map(|k| basis.col(k).transpose() * x0).collect();
-    let amps = amplitudes(sb.as_ref(), &bx, (&w, Some(&rf)), rows)?;
+    let (eigenvalues, w, amps) = dmd_of(atilde, sb.as_ref(), &bx, rows)?;
     let basis = basis.to_owned();
     Ok((eigenvalues, w, amps, basis))
+}
+
+/// Step 3 from `Ã`, `Bᵀx₀` and (exact modes) `BᵀB`: the eigenvalues, the
+/// unit eigenvectors `W` and the amplitudes.
+fn dmd_of(
+    atilde: Mat<f64>,
+    sb: Option<&Mat<f64>>,
+    bx: &[f64],
+    rows: usize,
+) -> Result<(Vec<c64>, Mat<c64>, Vec<c64>)> {
+    let (eigenvalues, w, rf) = eigen_unit_real_form(atilde.as_ref())?;
+    let amps = amplitudes(sb, bx, (&w, Some(&rf)), rows)?;
+    Ok((eigenvalues, w, amps))
 }
 
 /// A Gram fit refined in a subspace of the Gram's right singular vectors
@@ -285,10 +308,352 @@ pub(super) fn solve_in_subspace(
     Ok(Solved::with_svd_accuracy(v, sigma, dmd, Some(q)))
 }
 
+/// Columns of the FFT products taken at once by [`solve_in_own_subspace`]
+/// (as `gram_fit`'s projections: the products' coefficients and results of
+/// a block, not of all `r` columns).
+const OWN_SUBSPACE_BLOCK: usize = 512;
+
+/// Largest `U₀` (`8 (d+1) r` bytes) that [`solve_in_own_subspace`] keeps
+/// whole; a larger one is recomputed block by block (at paper scale, rank
+/// 3000: 0.77 GB not held, for about 15 s more of FFT products on two
+/// cores).
+const OWN_SUBSPACE_STORED_BYTES: f64 = 256e6;
+
+/// Largest `‖U₀ᵀU₀ − I‖_F` (`U₀ = X V Σ⁻¹`) at which
+/// [`solve_in_own_subspace`] factors `U₀` by its Cholesky factor: the
+/// loss of orthogonality of Cholesky QR grows as `ε κ(U₀)²`, and below
+/// this `κ(U₀)² ≤ 1.5/0.5 = 3`.
+const OWN_BASIS_DEPARTURE_LIMIT: f64 = 0.5;
+
+/// The Rayleigh–Ritz refit of a fit in its own subspace `span V` (the
+/// deflated Gram's fits: `V = [V_S, W]`, module `refine`), with SVD
+/// accuracy inside it and no Householder QR. `V Σ⁻¹` is nearly a set of
+/// right singular vectors scaled to unit images, so `U₀ = X V Σ⁻¹`
+/// (FFT products, `(d+1) × r`) has nearly orthonormal columns: its Gram
+/// `M = U₀ᵀU₀ = L Lᵀ` (Cholesky) is well conditioned, `Q = U₀ L⁻ᵀ` is an
+/// orthonormal basis of `span X V` to rounding (Cholesky QR, whose loss of
+/// orthogonality is `O(ε κ(U₀)²)`), and `X V = Q K` with
+/// `K = Lᵀ Σ` (`r × r`, upper triangular). With the SVD `K = P S Gᵀ` the
+/// singular triplets of `X` restricted to the subspace are
+/// `X (V G) = (Q P) S`: `V' = V G`, `Σ' = S`, `U' = U₀ L⁻ᵀ P`. Then
+/// `Ã = U'ᵀ Ȳ V' S⁻¹ = Pᵀ L⁻¹ (U₀ᵀ Ȳ V) G S⁻¹` and `U'ᵀx₀ = Pᵀ L⁻¹ U₀ᵀ x₀`
+/// (projected modes), or `B = Ȳ V' S⁻¹` with `BᵀB` and `Bᵀx₀` from
+/// `(ȲV)ᵀ(ȲV)` and `(ȲV)ᵀx₀` (exact modes). Flops: `3 (d+1) r²` for `M`
+/// and `U₀ᵀȲV`, and the `r × r` SVD, against [`solve_in_subspace`]'s
+/// `8 (d+1) r²` QR and [`solve_explicit`]'s `2 (d+1) L²` QR and `L × L`
+/// SVD; memory: `U₀` (`8 (d+1) r` bytes) where it is at most
+/// [`OWN_SUBSPACE_STORED_BYTES`], else two of its 512-column blocks,
+/// recomputed for every block of `ȲV` (`ȲV` whole with exact modes),
+/// against the explicit data's `8 (d+1) L` and their reflectors. The modes' images in row space are FFT products, as a Gram
+/// or deflated fit's are (`row_space` is `None`): `U₀`'s columns carry
+/// the same rounding, `ζ/σ_l` each, so keeping it would not make them more
+/// accurate.
+///
+/// `None` when `U₀` is too far from orthonormal
+/// ([`OWN_BASIS_DEPARTURE_LIMIT`]) or `M` is not positive definite: then
+/// the fit's basis is not what this refit assumes, and the caller takes
+/// the explicit data. Whether the refit is accepted is the caller's
+/// ([`acceptance`](super::acceptance)).
+pub(super) fn solve_in_own_subspace(
+    ops: &HankelOps,
+    corr: &[Correction],
+    data: &BinData,
+    options: &MrdmdOptions,
+    fit: &Solved,
+) -> Result<Option<Solved>> {
+    solve_in_own_subspace_by(
+        ops,
+        corr,
+        data,
+        options,
+        fit,
+        (OWN_SUBSPACE_BLOCK, OWN_SUBSPACE_STORED_BYTES),
+    )
+}
+
+/// [`solve_in_own_subspace`] with its block size and the largest `U₀` it
+/// keeps whole as parameters (the tests take both ways).
+fn solve_in_own_subspace_by(
+    ops: &HankelOps,
+    corr: &[Correction],
+    data: &BinData,
+    options: &MrdmdOptions,
+    fit: &Solved,
+    (block, stored_bytes): (usize, f64),
+) -> Result<Option<Solved>> {
+    let rows = ops.d + 1;
+    let nx = data.len - 1;
+    let r = fit.sigma.len();
+    if r == 0 || fit.v.nrows() != nx || fit.v.ncols() != r {
+        return Ok(None);
+    }
+    let sigma = &fit.sigma;
+    // U₀ = X V Σ⁻¹ and ȲV by blocks of columns: M = U₀ᵀU₀, U₀ᵀx₀ and
+    // N = U₀ᵀȲV block by block. Where all of U₀ is larger than
+    // `stored_bytes`, its blocks are recomputed for every
+    // block of ȲV instead of kept (`nb²` FFT products instead of `nb`,
+    // two blocks alive instead of `U₀`)
+    let blocks: Vec<(usize, usize)> = (0..r)
+        .step_by(block)
+        .map(|j0| (j0, block.min(r - j0)))
+        .collect();
+    let u_block = |(j0, cols): (usize, usize)| -> Mat<f64> {
+        let vs = Mat::from_fn(nx, cols, |i, k| fit.v[(i, j0 + k)] / sigma[j0 + k]);
+        data.data_times(ops, corr, 0, &vs)
+    };
+    let stored: Option<Vec<Mat<f64>>> = (8.0 * rows as f64 * r as f64 <= stored_bytes)
+        .then(|| blocks.iter().map(|&b| u_block(b)).collect());
+    let x0_owned = data.data_times(ops, corr, 0, &unit_column(nx, 0));
+    let x0 = x0_owned.col(0);
+    let keep_yv = options.dmd.modes == ModeKind::Exact;
+    let mut yv_all = if keep_yv {
+        Mat::<f64>::zeros(rows, r)
+    } else {
+        Mat::<f64>::zeros(0, 0)
+    };
+    let mut m = Mat::<f64>::zeros(r, r);
+    let mut n = Mat::<f64>::zeros(r, r);
+    let mut c = Mat::<f64>::zeros(r, 1);
+    for (bi, &(i0, ci)) in blocks.iter().enumerate() {
+        let ui = match &stored {
+            Some(all) => all[bi].clone(),
+            None => u_block((i0, ci)),
+        };
+        let vb = fit.v.as_ref().subcols(i0, ci).to_owned();
+        let yi = data.data_times(ops, corr, 1, &vb);
+        c.as_mut()
+            .subrows_mut(i0, ci)
+            .copy_from(ui.transpose() * x0.as_mat());
+        for (bj, &(j0, cj)) in blocks.iter().enumerate() {
+            let computed;
+            let uj = if bj == bi {
+                &ui
+            } else if let Some(all) = &stored {
+                &all[bj]
+            } else {
+                computed = u_block((j0, cj));
+                &computed
+            };
+            n.as_mut()
+                .submatrix_mut(j0, i0, cj, ci)
+                .copy_from(uj.transpose() * &yi);
+            if bj <= bi {
+                let mji: Mat<f64> = uj.transpose() * &ui;
+                m.as_mut()
+                    .submatrix_mut(i0, j0, ci, cj)
+                    .copy_from(mji.transpose());
+                m.as_mut().submatrix_mut(j0, i0, cj, ci).copy_from(&mji);
+            }
+        }
+        if keep_yv {
+            yv_all.as_mut().subcols_mut(i0, ci).copy_from(&yi);
+        }
+    }
+    drop(stored);
+    let departure = (&m - Mat::<f64>::identity(r, r)).norm_l2();
+    if !(departure <= OWN_BASIS_DEPARTURE_LIMIT) {
+        if super::trace::trace_on() {
+            eprintln!(
+                "mrdmd trace: refit in the fit's own subspace: |U0'U0 - I| {departure:.1e} above {OWN_BASIS_DEPARTURE_LIMIT}"
+            );
+        }
+        return Ok(None);
+    }
+    let Ok(llt) = m.llt(faer::Side::Lower) else {
+        return Ok(None);
+    };
+    let l = llt.L().to_owned();
+    // K = Lᵀ Σ
+    let k = Mat::from_fn(r, r, |i, j| if i <= j { l[(j, i)] * sigma[j] } else { 0.0 });
+    let svd = k.thin_svd().map_err(|_| Error::NoConvergence("the SVD"))?;
+    let s: Vec<f64> = svd.S().column_vector().iter().copied().collect();
+    if s.iter().any(|&x| !(x > 0.0)) {
+        return Ok(None);
+    }
+    let p = svd.U().to_owned();
+    let g = svd.V().to_owned();
+    let v: Mat<f64> = &fit.v * &g;
+    // L⁻¹ A for a matrix A (r × c)
+    let l_solve = |a: Mat<f64>| -> Mat<f64> {
+        let mut a = a;
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+            l.as_ref(),
+            a.as_mut(),
+            faer::get_global_parallelism(),
+        );
+        a
+    };
+    // U'ᵀx₀ = Pᵀ L⁻¹ U₀ᵀ x₀
+    let bx_projected: Vec<f64> = (p.transpose() * l_solve(c))
+        .col(0)
+        .iter()
+        .copied()
+        .collect();
+    // Ã = Pᵀ L⁻¹ N G S⁻¹
+    let mut atilde: Mat<f64> = p.transpose() * l_solve(n) * &g;
+    for (c, &sc) in s.iter().enumerate() {
+        for i in 0..r {
+            atilde[(i, c)] /= sc;
+        }
+    }
+    let (sb, bx) = match options.dmd.modes {
+        ModeKind::Projected => (None, bx_projected),
+        ModeKind::Exact => {
+            // B = Ȳ V G S⁻¹ = (ȲV) T
+            let t = Mat::from_fn(r, r, |i, c| g[(i, c)] / s[c]);
+            let gy: Mat<f64> = yv_all.transpose() * &yv_all;
+            let sb: Mat<f64> = t.transpose() * &gy * &t;
+            let c: Mat<f64> = yv_all.transpose() * x0.as_mat();
+            let bx: Mat<f64> = t.transpose() * &c;
+            (Some(sb), bx.col(0).iter().copied().collect::<Vec<f64>>())
+        }
+    };
+    // only Ã, Bᵀx₀ (BᵀB) and V' are needed for the eigen-decomposition,
+    // the peak of the refit (`84 r²` bytes, docs/engine.md "Memory")
+    drop((m, llt, l, k, svd, p, g, yv_all, x0_owned));
+    let (eigenvalues, w, amps) = dmd_of(atilde, sb.as_ref(), &bx, rows)?;
+    Ok(Some(Solved {
+        v,
+        sigma: s,
+        eigenvalues,
+        w,
+        amps,
+        gram_error: None,
+        next_eigenvalue: 0.0,
+        row_space: None,
+        deflation: None,
+        gram_spectrum: None,
+    }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::hankel_engine::test_signals::rnd;
+    use crate::hankel_engine::test_signals::{rnd, tones_on_offset};
+    use crate::Rank;
+
+    /// The reconstruction `X V Σ⁻¹ Re(W Λ^j b)` of bin column `j` from
+    /// every mode of a fit (`(d+1)` values).
+    fn reconstruction(ops: &HankelOps, data: &BinData, fit: &Solved, j: usize) -> Vec<f64> {
+        let r = fit.sigma.len();
+        let coef: Vec<c64> = (0..r)
+            .map(|t| {
+                (0..r)
+                    .map(|k| {
+                        fit.w[(t, k)] * crate::dmd::eig_pow(fit.eigenvalues[k], j) * fit.amps[k]
+                    })
+                    .sum()
+            })
+            .collect();
+        let a = Mat::from_fn(data.len - 1, 1, |i, _| {
+            (0..r)
+                .map(|t| fit.v[(i, t)] / fit.sigma[t] * coef[t].re)
+                .sum()
+        });
+        data.data_times(ops, &[], 0, &a)
+            .col(0)
+            .iter()
+            .copied()
+            .collect()
+    }
+
+    /// The refit in a fit's own subspace ([`solve_in_own_subspace`]) of a
+    /// basis that spans the data's top-`r` right singular subspace but is
+    /// mixed inside it (a rotation of `10⁻³`) with singular values off by
+    /// up to `10⁻⁴` relative — what a deflated fit's error model bounds —
+    /// gives the explicit fit's singular values (to `10⁻¹²` relative),
+    /// eigenvalues and reconstructions (to `10⁻¹⁰` of the data: rounding
+    /// of `O(ε κ)` with `κ = σ₁/σ_r ≤ 10³` here), for both mode kinds; a
+    /// basis far from orthonormal images is refused.
+    #[test]
+    fn refit_in_own_subspace_matches_the_explicit_fit() {
+        let (n, d) = (420, 150);
+        let mut noise = rnd(21);
+        let y: Vec<f64> = tones_on_offset(n, 0.4)
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + 0.3 * (0.71 * i as f64).sin() + 1e-3 * noise())
+            .collect();
+        let ops = HankelOps::new(&y, d);
+        let len = n - d;
+        let data = BinData::new(&[], 0, len);
+        for modes in [ModeKind::Projected, ModeKind::Exact] {
+            let mut options = MrdmdOptions::default();
+            options.dmd.rank = Rank::Fixed(9);
+            options.dmd.modes = modes;
+            let trace = Trace::start(0, 0, len);
+            let exact = solve_explicit(&ops, &[], &data, &options, &trace).unwrap();
+            let r = exact.sigma.len();
+            assert_eq!(r, 9);
+            // a rotation close to I: the orthonormal factor of I + 10⁻³ A
+            let mut g = rnd(5);
+            let a = Mat::from_fn(r, r, |i, j| if i == j { 1.0 } else { 1e-3 * g() });
+            let rot = a.qr().compute_Q().to_owned();
+            let rot = Mat::from_fn(r, r, |i, j| rot[(i, j)] * rot[(j, j)].signum());
+            let mixed = Solved {
+                v: &exact.v * &rot,
+                sigma: exact.sigma.iter().map(|s| s * (1.0 + 1e-4 * g())).collect(),
+                eigenvalues: Vec::new(),
+                w: Mat::zeros(0, 0),
+                amps: Vec::new(),
+                gram_error: Some(0.0),
+                next_eigenvalue: 0.0,
+                row_space: None,
+                deflation: None,
+                gram_spectrum: None,
+            };
+            let refit = solve_in_own_subspace(&ops, &[], &data, &options, &mixed)
+                .unwrap()
+                .expect("a nearly orthonormal basis is refitted");
+            for (a, b) in refit.sigma.iter().zip(&exact.sigma) {
+                assert!((a - b).abs() <= 1e-12 * b, "{modes:?}: σ {a} vs {b}");
+            }
+            for l in &exact.eigenvalues {
+                let near = refit
+                    .eigenvalues
+                    .iter()
+                    .map(|m| (m - l).norm())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(near < 1e-10, "{modes:?}: eigenvalue {l} missed by {near:e}");
+            }
+            let x0 = reconstruction(&ops, &data, &exact, 0);
+            let scale = x0.iter().map(|v| v * v).sum::<f64>().sqrt();
+            for j in [0, len - 2] {
+                let (e, f) = (
+                    reconstruction(&ops, &data, &exact, j),
+                    reconstruction(&ops, &data, &refit, j),
+                );
+                let diff = e
+                    .iter()
+                    .zip(&f)
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(diff < 1e-10 * scale, "{modes:?}: column {j}: {diff:e}");
+            }
+            // the modes' images are FFT products (no row-space factor)
+            assert!(refit.row_space.is_none());
+            // U₀ recomputed by blocks of 4 columns gives the same refit
+            let by_blocks = solve_in_own_subspace_by(&ops, &[], &data, &options, &mixed, (4, 0.0))
+                .unwrap()
+                .unwrap();
+            for (a, b) in by_blocks.sigma.iter().zip(&refit.sigma) {
+                assert!((a - b).abs() <= 1e-13 * b, "{modes:?}: blocks σ {a} vs {b}");
+            }
+            for (a, b) in by_blocks.amps.iter().zip(&refit.amps) {
+                assert!(
+                    (a - b).norm() <= 1e-9 * b.norm().max(1e-3),
+                    "{modes:?}: blocks b {a} vs {b}"
+                );
+            }
+            // a basis whose images are far from orthonormal is refused
+            let mut bad = mixed;
+            bad.sigma[0] *= 3.0;
+            assert!(solve_in_own_subspace(&ops, &[], &data, &options, &bad)
+                .unwrap()
+                .is_none());
+        }
+    }
 
     /// `Q [R; 0]` of [`data_qr`] is the factored data (tall, square and
     /// wide), and `Q` keeps norms.

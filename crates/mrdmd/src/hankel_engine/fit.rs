@@ -13,7 +13,8 @@
 use faer::{c64, Mat};
 
 use super::acceptance::{
-    confirm_in_gram_subspace, gram_slow_error, subspace_refit_pays, SlowCheck,
+    confirm_deflated_in_own_subspace, confirm_in_gram_subspace, gram_slow_error,
+    subspace_refit_pays, SlowCheck,
 };
 use super::explicit::{solve_explicit, HouseholderQ, InFactor, RowSpace};
 use super::gram::{BinData, Correction};
@@ -65,6 +66,10 @@ pub(super) struct Solved {
     /// parts (the Gram's `δ` in `gram_error` then bounds its leading
     /// directions only).
     pub(super) deflation: Option<super::refine::Deflation>,
+    /// From a Gram fit whose rank the Gram resolves: the Gram's
+    /// eigenvalues (descending), for a refit from the deflated Gram that
+    /// takes its leading eigenvectors from this fit's `V`.
+    pub(super) gram_spectrum: Option<Vec<f64>>,
 }
 
 impl Solved {
@@ -86,6 +91,7 @@ impl Solved {
             next_eigenvalue: 0.0,
             row_space: Some(RowSpace { q, basis }),
             deflation: None,
+            gram_spectrum: None,
         }
     }
 
@@ -101,6 +107,7 @@ impl Solved {
             next_eigenvalue: 0.0,
             row_space: None,
             deflation: None,
+            gram_spectrum: None,
         }
     }
 }
@@ -192,7 +199,7 @@ pub(super) fn fit_bin(
                 (level, index),
                 (mode, beside),
                 &trace,
-                false,
+                None,
             )?,
         };
         // a cancelled speculative fit ends here (as a bin without modes, which
@@ -241,7 +248,7 @@ pub(super) fn fit_bin(
                                             eprintln!("mrdmd trace: level {level} bin {index}: {why}; refit from the deflated Gram");
                                         }
                                         refit_tried = true;
-                                        solve_by_gram(
+                                        let deflated = solve_by_gram(
                                             ops,
                                             corr,
                                             &data,
@@ -249,10 +256,12 @@ pub(super) fn fit_bin(
                                             (level, index),
                                             (mode, Beside::Nothing),
                                             &trace,
-                                            true,
-                                        )?
-                                        .filter(|s| s.deflation.is_some())
-                                        .and_then(|s| {
+                                            Some(&solved),
+                                        )?;
+                                        // the Gram fit is replaced either way
+                                        // (its `V` and `W`: 0.3 GB at paper scale)
+                                        drop(solved);
+                                        deflated.filter(|s| s.deflation.is_some()).and_then(|s| {
                                             let delta = s.gram_error?;
                                             match gram_slow_error(
                                                 ops,
@@ -262,8 +271,19 @@ pub(super) fn fit_bin(
                                                 &s,
                                                 (delta, false),
                                             ) {
-                                                SlowCheck::Resolved(e) => Some((s, e)),
-                                                _ => None,
+                                                SlowCheck::Resolved(e) => {
+                                                    Some((s, e, Fit::Deflated))
+                                                }
+                                                SlowCheck::TooLarge => {
+                                                    let refit = confirm_deflated_in_own_subspace(
+                                                        ops, corr, &data, options, &s,
+                                                    );
+                                                    trace.mark(
+                                                        "refit in the deflated fit's own subspace",
+                                                    );
+                                                    refit.map(|f| (f, 0.0, Fit::DeflatedRefined))
+                                                }
+                                                SlowCheck::Boundary => None,
                                             }
                                         })
                                     }
@@ -275,9 +295,9 @@ pub(super) fn fit_bin(
                                     Solved::without_modes(Mat::zeros(nx, 0), Vec::new(), Some(0.0)),
                                     Fit::Gram,
                                 ),
-                                Some((s, e)) => {
+                                Some((s, e, fit)) => {
                                     slow_error = e;
-                                    (s, Fit::Deflated)
+                                    (s, fit)
                                 }
                                 None if refit_tried => (
                                     explicit("the deflated refit does not resolve the slow modes either")?,
@@ -286,9 +306,25 @@ pub(super) fn fit_bin(
                                 None => (explicit(why)?, Fit::ExplicitData),
                             }
                             }
+                            // a deflated fit: its own subspace first (the arms
+                            // below see only Gram fits or a forced explicit fit)
+                            SlowCheck::TooLarge
+                                if force != Force::Explicit && solved.deflation.is_some() =>
+                            {
+                                let refit = confirm_deflated_in_own_subspace(
+                                    ops, corr, &data, options, &solved,
+                                );
+                                trace.mark("refit in the deflated fit's own subspace");
+                                match refit {
+                                    Some(refit) => (refit, Fit::DeflatedRefined),
+                                    None => (
+                                        explicit("the refit in the deflated fit's own subspace does not confirm the slow modes")?,
+                                        Fit::ExplicitData,
+                                    ),
+                                }
+                            }
                             SlowCheck::TooLarge
                                 if force == Force::Explicit
-                                    || solved.deflation.is_some()
                                     || !subspace_refit_pays(len, solved.sigma.len()) =>
                             {
                                 (
@@ -366,14 +402,7 @@ pub(super) fn fit_bin(
     let f: Mat<f64> = &vs * &wd_split;
     let recon = data.embed(corr, ops.ncols, c0, &f);
     // the modes in row space, for fits with SVD accuracy
-    let in_row_space = |a: &Mat<f64>| -> Option<Mat<f64>> {
-        let rs = row_space.as_ref()?;
-        let b: Mat<f64> = &rs.basis * a;
-        Some(match &rs.q {
-            Some(q) => q.apply(b.as_ref()),
-            None => b,
-        })
-    };
+    let in_row_space = |a: &Mat<f64>| -> Option<Mat<f64>> { Some(row_space.as_ref()?.times(a)) };
     let row_recon = if q == 0 {
         None
     } else {

@@ -182,6 +182,20 @@ fn fast_top(
     }
 }
 
+/// What the rank rule and the split decide on a Gram's eigenvalues
+/// ([`solve_by_gram`]): how many eigenvectors to compute, the rule's rank,
+/// `λ_{r+1}`, the Gram's error `δ`, whether the rank is resolved, and the
+/// leading directions to deflate where it is not.
+#[derive(Clone, Copy, Default)]
+struct Decision {
+    wanted: usize,
+    chosen: usize,
+    next: f64,
+    delta: Option<f64>,
+    resolved: bool,
+    deflate: Option<usize>,
+}
+
 /// Steps 1–3 from the bin's Gram, or `Ok(None)` when the Gram's eigenvalues
 /// do not resolve the rank ([`rank_is_resolved`]): then the caller takes
 /// [`solve_explicit`]. The slow modes are checked by the caller
@@ -197,8 +211,12 @@ pub(super) fn solve_by_gram(
     (level, index): (usize, usize),
     (mode, beside): (HankelMode, Beside<'_>),
     trace: &Trace,
-    force_deflate: bool,
+    force_deflate: Option<&Solved>,
 ) -> Result<Option<Solved>> {
+    // a Gram fit refitted from the deflated Gram: its Gram's spectrum and
+    // top eigenvectors, of which the deflation takes the leading ones
+    let reuse = force_deflate.and_then(|p| Some((p.gram_spectrum.as_ref()?, &p.v)));
+    let force_deflate = force_deflate.is_some();
     let rows = ops.d + 1;
     let nx = data.len - 1;
     let n_sigma = rows.min(nx);
@@ -222,34 +240,28 @@ pub(super) fn solve_by_gram(
     let mut resolution: Option<f64> = None;
     let mut next_eigenvalue = 0.0;
     let mut deflation: Option<super::refine::Deflation> = None;
+    // a plain Gram fit's spectrum, for a refit from the deflated Gram
+    let mut spectrum: Option<Vec<f64>> = None;
     let (r, sigma, v) = match fast {
         Some(t) => t,
         None => {
             let removed = data.removed_energy() + data.cancellation_scale(ops, corr);
-            let g = data.gram(ops);
-            trace.mark("Gram");
-            let mut chosen = 0usize;
-            let mut resolved = true;
-            // where the Gram does not resolve the rank: the leading
-            // eigenvectors to deflate (`refine`), on the snapshot side
-            let mut deflate: Option<usize> = None;
-            let (vals, v) = symeig::top_eigen(g, nx, |vals| {
+            // the rank rule and the split on the Gram's eigenvalues
+            let decide = |vals: &[f64]| -> Decision {
                 if beside.cancelled() {
-                    return 0;
+                    return Decision::default();
                 }
                 let vals = &vals[..n_sigma];
                 let sigma: Vec<f64> = vals.iter().map(|&l| l.max(0.0).sqrt()).collect();
-                chosen = retained_rank(&rank_rule, &sigma, rows, nx);
-                next_eigenvalue = vals.get(chosen).map_or(0.0, |l| l.max(0.0));
+                let chosen = retained_rank(&rank_rule, &sigma, rows, nx);
+                let next = vals.get(chosen).map_or(0.0, |l| l.max(0.0));
                 let delta = gram_eigenvalue_error(vals[0], removed, nx);
-                resolution = Some(delta);
                 // `force_deflate`: a Gram fit whose slow modes the Gram does
                 // not resolve, refitted from the deflated Gram (`fit_bin`)
-                resolved =
+                let resolved =
                     !force_deflate && rank_is_resolved(&rank_rule, vals, rows, nx, delta, chosen);
-                if resolved {
-                    chosen
-                } else {
+                let mut deflate = None;
+                if !resolved {
                     if n_sigma == nx {
                         let t_max =
                             super::refine::max_squared_threshold(&rank_rule, vals, delta, rows, nx);
@@ -263,9 +275,57 @@ pub(super) fn solve_by_gram(
                         flag.store(true, Ordering::Relaxed);
                         deflate = None;
                     }
-                    deflate.unwrap_or(0)
                 }
-            })?;
+                Decision {
+                    wanted: if resolved {
+                        chosen
+                    } else {
+                        deflate.unwrap_or(0)
+                    },
+                    chosen,
+                    next,
+                    delta: Some(delta),
+                    resolved,
+                    deflate,
+                }
+            };
+            // the previous fit's spectrum and vectors where they hold the
+            // leading directions to deflate (the same Gram: the same
+            // eigenvalues, so the same split), else the Gram again
+            let reused = reuse.and_then(|(spectrum, pv)| {
+                let d = decide(spectrum);
+                (!d.resolved && d.deflate.is_some() && d.wanted <= pv.ncols())
+                    .then(|| (d, spectrum.clone(), pv.subcols(0, d.wanted).to_owned()))
+            });
+            let (decision, vals, v) = match reused {
+                Some(t) => {
+                    trace.mark("the Gram fit's spectrum and leading eigenvectors");
+                    t
+                }
+                None => {
+                    let g = data.gram(ops);
+                    trace.mark("Gram");
+                    let mut made = Decision::default();
+                    let (vals, v) = symeig::top_eigen(g, nx, |vals| {
+                        made = decide(vals);
+                        made.wanted
+                    })?;
+                    (made, vals, v)
+                }
+            };
+            let Decision {
+                chosen,
+                next,
+                delta,
+                resolved,
+                deflate,
+                ..
+            } = decision;
+            next_eigenvalue = next;
+            resolution = delta;
+            if resolved {
+                spectrum = Some(vals.clone());
+            }
             if !resolved {
                 let (Some(_), Some(delta)) = (deflate, resolution) else {
                     return Ok(None);
@@ -392,6 +452,7 @@ pub(super) fn solve_by_gram(
         next_eigenvalue,
         row_space: None,
         deflation,
+        gram_spectrum: spectrum,
     }))
 }
 

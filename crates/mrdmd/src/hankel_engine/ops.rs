@@ -128,26 +128,33 @@ impl HankelOps {
 
     /// `Hᵀ H E` for the columns of `e` (`N × k`), in parallel over columns.
     pub fn gram_mul(&self, e: &Mat<f64>) -> Mat<f64> {
-        let cols: Vec<Vec<f64>> = (0..e.ncols())
-            .into_par_iter()
-            .map(|c| {
+        let mut out = Mat::<f64>::zeros(self.ncols, e.ncols());
+        out.as_mut()
+            .par_col_iter_mut()
+            .enumerate()
+            .for_each(|(c, col)| {
                 let v: Vec<f64> = e.col(c).iter().copied().collect();
-                self.ht_mul(&self.h_mul(&v))
-            })
-            .collect();
-        Mat::from_fn(self.ncols, e.ncols(), |i, c| cols[c][i])
+                for (o, x) in col.iter_mut().zip(self.ht_mul(&self.h_mul(&v))) {
+                    *o = x;
+                }
+            });
+        out
     }
 
     /// `H E` for the columns of `e` (`N × k`): a `(d+1) × k` matrix.
     pub fn h_mul_mat(&self, e: &Mat<f64>) -> Mat<f64> {
-        let cols: Vec<Vec<f64>> = (0..e.ncols())
-            .into_par_iter()
-            .map(|c| {
+        // each column written in place: no second `(d+1) × k` copy
+        let mut out = Mat::<f64>::zeros(self.d + 1, e.ncols());
+        out.as_mut()
+            .par_col_iter_mut()
+            .enumerate()
+            .for_each(|(c, col)| {
                 let v: Vec<f64> = e.col(c).iter().copied().collect();
-                self.h_mul(&v)
-            })
-            .collect();
-        Mat::from_fn(self.d + 1, e.ncols(), |i, c| cols[c][i])
+                for (o, x) in col.iter_mut().zip(self.h_mul(&v)) {
+                    *o = x;
+                }
+            });
+        out
     }
 
     /// The Gram block `G[i, j] = x_{s+i}ᵀ x_{s+j}`, `i, j < len`, of the

@@ -553,7 +553,10 @@ mod tests {
                 );
                 assert_eq!(a.slow, b.slow, "{what}");
                 assert_eq!(a.slow_amplitudes, b.slow_amplitudes, "{what}");
-                forced += usize::from(matches!(a.fit, Fit::Refined | Fit::ExplicitData));
+                forced += usize::from(matches!(
+                    a.fit,
+                    Fit::Refined | Fit::DeflatedRefined | Fit::ExplicitData
+                ));
                 refined_level0 += usize::from(a.level == 0 && a.fit == Fit::Refined);
             }
             assert!(forced > 0, "{what}: no later pass");
