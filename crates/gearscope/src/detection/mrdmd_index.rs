@@ -19,10 +19,28 @@
 //!    `S(φ) = mean_ρ M_ρ(φ)` over the revolutions that cover `φ` completely.
 //!    An impulse that repeats once per revolution keeps its height in `S`; one
 //!    that does not is divided by the number of revolutions.
-//! 4. **Location** `φ* = argmax S`, refined to the circular mean angle of
-//!    the per-revolution maxima in the window around `φ*` (of the revolutions
-//!    whose maximum stands out). The periodicity test passes when at least two
-//!    revolutions have an event within the tolerance of `φ*`.
+//! 4. **Location.** `φ* = argmax S` finds the periodic response; within
+//!    its window the strongest degree `φ_p` of the per-degree envelope
+//!    `P(φ) = mean_ρ max { e_k : ⌊θ_k mod 360⌋ = φ }` is the response's
+//!    peak. A crack is a stiffness change over an angular window, and the
+//!    response has two transients, where the cracked tooth enters the mesh
+//!    and where it leaves; the larger is often the exit (on the simulator,
+//!    the window `[67°, 72°)` answers at 67° and, mostly stronger, at 72°).
+//!    So the located degree is the **onset**: the earliest degree `φ_o` in
+//!    the quarter mesh period before `φ_p` that is a local maximum of `P` (a
+//!    response of its own, not the rising flank of the peak's), repeats
+//!    (in more than half of the revolutions that cover both degrees, that
+//!    revolution's excess there is at least `ONSET_FRACTION` of its excess
+//!    at `φ_p` and at least `min_strength · σ`), and has
+//!    `P(φ_o) − m ≥ ONSET_FRACTION · (P(φ_p) − m)` and
+//!    `P(φ_o) − m ≥ min_strength · σ` (responses closer than a quarter mesh
+//!    period belong to the same tooth; [`ONSET_FRACTION`] = 0.2), else
+//!    `φ_p` itself. The location is refined to the amplitude-weighted
+//!    circular mean of each revolution's maximum angle within ±1.5° of that
+//!    degree's centre (of the revolutions whose maximum stands out), so one
+//!    revolution's weaker ringing does not pull it. The periodicity test
+//!    passes when at least two revolutions have an event within the
+//!    tolerance of the location.
 //! 5. **Damage index** `D = kurt(e²) = mean((e² − mean e²)⁴) / var(e²)²`, the
 //!    (Pearson, biased — `scipy.stats.kurtosis(e**2, fisher=False)`) kurtosis
 //!    of the squared envelope: scale-free, and large when a few short impacts
@@ -60,6 +78,13 @@ pub enum IndexError {
     #[error(transparent)]
     Signal(#[from] sigproc::Error),
 }
+
+/// The onset rule of the location (module documentation, step 4): an
+/// earlier response within a quarter mesh period before the strongest one
+/// is taken as the same tooth's onset when its excess over the envelope's
+/// median is at least this fraction of the strongest one's (and stands out
+/// of the noise like an event).
+pub const ONSET_FRACTION: f64 = 0.2;
 
 /// Parameters of [`mrdmd_indicator`].
 #[derive(Debug, Clone, PartialEq)]
@@ -346,14 +371,71 @@ pub fn mrdmd_indicator(
         f64::INFINITY
     };
 
-    // refine the location: circular mean of each revolution's maximum angle
-    // in the window around φ*
-    // (the same degrees S(φ*) took its maxima from: [φ* − w, φ* + w + 1))
-    let centre = phi_star as f64 + 0.5;
+    // Location: the strongest degree of the window around φ* in the
+    // per-degree synchronous envelope P(φ) = mean_ρ (max of e over degree φ
+    // of revolution ρ), then the onset of that response (the module
+    // documentation, step 4), refined to the amplitude-weighted circular mean
+    // of the revolutions' maxima around it.
+    let per_degree_mean: Vec<f64> = (0..360)
+        .map(|d| {
+            let (sum, count) = per_degree
+                .iter()
+                .filter(|rev| !rev[d].is_nan())
+                .fold((0.0, 0usize), |(s, c), rev| (s + rev[d], c + 1));
+            if count > 0 {
+                sum / count as f64
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
+    let degree = |phi: i64| phi.rem_euclid(360) as usize;
+    let peak_degree = (-w..=w)
+        .map(|off| degree(phi_star as i64 + off))
+        .filter(|&d| per_degree_mean[d].is_finite())
+        .fold(phi_star, |best, d| {
+            if per_degree_mean[d] > per_degree_mean[best] || per_degree_mean[best].is_nan() {
+                d
+            } else {
+                best
+            }
+        });
+    let peak_excess = per_degree_mean[peak_degree] - median;
+    let onset_span = (360.0 / ctx.teeth.unwrap_or(16).max(1) as f64 / 4.0).floor() as i64;
+    let onset_degree = (1..=onset_span)
+        .rev()
+        .map(|back| degree(peak_degree as i64 - back))
+        .find(|&d| {
+            // a response of its own (a local maximum of P), not the rising
+            // flank of the peak's
+            let p = per_degree_mean[d];
+            let below = |n: usize| !(per_degree_mean[n] > p);
+            let own = below(degree(d as i64 - 1)) && below(degree(d as i64 + 1));
+            let excess = p - median;
+            // and repeating: in most revolutions that cover both degrees,
+            // that revolution's response there is a fraction of its peak's
+            let covering: Vec<&Vec<f64>> = per_degree
+                .iter()
+                .filter(|rev| !rev[d].is_nan() && !rev[peak_degree].is_nan())
+                .collect();
+            let repeating = covering
+                .iter()
+                .filter(|rev| {
+                    let x = rev[d] - median;
+                    x >= ONSET_FRACTION * (rev[peak_degree] - median)
+                        && x >= opts.min_strength * noise
+                })
+                .count();
+            own && 2 * repeating > covering.len()
+                && excess >= ONSET_FRACTION * peak_excess
+                && excess >= opts.min_strength * noise
+        })
+        .unwrap_or(peak_degree);
+    let centre = onset_degree as f64 + 0.5;
     let mut best_per_rev: BTreeMap<i64, (f64, f64)> = BTreeMap::new();
     for (k, &v) in e.iter().enumerate() {
         let a = angle(k);
-        if angular_distance(wrap360(a), centre) <= w as f64 + 0.5 {
+        if angular_distance(wrap360(a), centre) <= 1.5 {
             let r = (a / 360.0).floor() as i64;
             let entry = best_per_rev.entry(r).or_insert((f64::NEG_INFINITY, 0.0));
             if v > entry.0 {
@@ -374,11 +456,12 @@ pub fn mrdmd_indicator(
     } else {
         standing
     };
-    let (sx, sy) = chosen.iter().fold((0.0, 0.0), |(x, y), &(_, a)| {
+    let (sx, sy) = chosen.iter().fold((0.0, 0.0), |(x, y), &(v, a)| {
         let t = a.to_radians();
-        (x + t.cos(), y + t.sin())
+        let weight = v.max(0.0);
+        (x + weight * t.cos(), y + weight * t.sin())
     });
-    let location = if best_per_rev.is_empty() {
+    let location = if sx == 0.0 && sy == 0.0 {
         centre
     } else {
         wrap360(sy.atan2(sx).to_degrees())
@@ -491,6 +574,55 @@ mod tests {
             "{}",
             a.indicator.damage_index
         );
+    }
+
+    /// Impulses of height `h` at `deg` in every one of three revolutions.
+    fn every_revolution(pairs: &[(f64, f64)]) -> Vec<(f64, f64)> {
+        (0..3)
+            .flat_map(|r| pairs.iter().map(move |&(d, h)| (d + 360.0 * r as f64, h)))
+            .collect()
+    }
+
+    #[test]
+    fn a_crack_windows_entry_is_located_before_its_stronger_exit() {
+        // entry at 67° with 30 % of the exit's height at 72°: the onset
+        let spr = 3351.0;
+        let e = envelope(8001, spr, &every_revolution(&[(67.0, 1.5), (72.0, 5.0)]));
+        let a = mrdmd_indicator(&e, &ctx(spr), &IndexOptions::default()).unwrap();
+        let loc = a.indicator.location_deg.unwrap();
+        assert!(angular_distance(loc, 67.0) < 0.3, "located at {loc}");
+        assert!(a.periodic);
+    }
+
+    #[test]
+    fn a_much_weaker_or_distant_earlier_response_is_not_the_onset() {
+        let spr = 3351.0;
+        // 16 % of the peak (above the noise floor, below ONSET_FRACTION)
+        let weak = envelope(8001, spr, &every_revolution(&[(67.0, 0.8), (72.0, 5.0)]));
+        // as strong as the peak's 60 %, but 12° before it: more than a
+        // quarter mesh period (5.6°), another response
+        let distant = envelope(8001, spr, &every_revolution(&[(60.0, 3.0), (72.0, 5.0)]));
+        for e in [weak, distant] {
+            let a = mrdmd_indicator(&e, &ctx(spr), &IndexOptions::default()).unwrap();
+            let loc = a.indicator.location_deg.unwrap();
+            assert!(angular_distance(loc, 72.0) < 0.3, "located at {loc}");
+        }
+    }
+
+    #[test]
+    fn one_revolutions_weaker_ringing_does_not_pull_the_location() {
+        // revolutions 0 and 1 answer at 72°, revolution 2 only weakly, with
+        // its own maximum at 73.2°: the weighted mean stays near 72° (an
+        // unweighted mean of the three maxima would be 72.4°)
+        let spr = 3351.0;
+        let e = envelope(
+            8001,
+            spr,
+            &[(72.0, 5.0), (432.0, 5.0), (792.0, 0.8), (793.2, 1.0)],
+        );
+        let a = mrdmd_indicator(&e, &ctx(spr), &IndexOptions::default()).unwrap();
+        let loc = a.indicator.location_deg.unwrap();
+        assert!(angular_distance(loc, 72.0) < 0.15, "located at {loc}");
     }
 
     #[test]
