@@ -17,6 +17,12 @@ Tolerance: 1e-8 relative, as test_mrdmd.py's (both sides run the same
 algorithm in float64 with LAPACK-quality solvers, numpy's LAPACK against
 faer, so the differences are rounding amplified by the conditioning of the
 eigenvectors); eigenvalues 1e-8 absolute (they lie near the unit circle).
+For an mrDMD bin the tolerance is at least ten times PyDMD's own spread on
+the same data with a one-ulp relative perturbation (``oracle_spread``): a
+bin of the residual can be conditioned so that PyDMD's result moves by more
+than 1e-8 under rounding (real data, rank -1, level 1 leaf 1: 0.7-1.3e-8 in
+``φ_k b_k``), and no implementation can agree with it more closely than it
+agrees with itself.
 """
 import warnings
 
@@ -315,11 +321,39 @@ def test_hankeldmd_matches_pydmd(d):
 # ------------------------------------------------------------------ MrDMD
 
 
-def compare_mrdmd(ours, ref, tol=TOL):
+def oracle_spread(a, b):
+    """The largest relative difference of the compared quantities (eigenvalues,
+    modes up to phase, ``φ_k b_k``) between two PyDMD fits of one bin; 0 when
+    their mode counts differ (a rank rule may round the other way)."""
+    e_a, e_b = np.atleast_1d(a.eigs), np.atleast_1d(b.eigs)
+    if e_a.shape != e_b.shape or a.modes.shape != b.modes.shape:
+        return 0.0
+    b_a, b_b = np.atleast_1d(a.amplitudes), np.atleast_1d(b.amplitudes)
+    spread = 0.0
+    for i, j in match(e_a, e_b):
+        c = unit_phase(a.modes[:, i], b.modes[:, j])
+        pb_b = b.modes[:, j] * b_b[j]
+        scale = max(np.abs(pb_b).max(initial=0), 1e-300)
+        spread = max(
+            spread,
+            abs(e_a[i] - e_b[j]),
+            rel_l2(c * a.modes[:, i], b.modes[:, j]),
+            np.abs(a.modes[:, i] * b_a[i] - pb_b).max(initial=0) / scale,
+        )
+    return spread
+
+
+def compare_mrdmd(ours, ref, tol=TOL, perturbed=None):
+    """``perturbed``: PyDMD's fit of the same data perturbed by one ulp, whose
+    bins' spread from ``ref`` widens the bins' tolerance (module docstring)."""
     assert ours.max_level == ref.max_level
     for level in range(ref.max_level + 1):
         for leaf in range(2**level):
-            compare_dmd(ours.dmd_tree[level, leaf], ref.dmd_tree[level, leaf], tol)
+            bin_tol = tol
+            if perturbed is not None:
+                spread = oracle_spread(perturbed.dmd_tree[level, leaf], ref.dmd_tree[level, leaf])
+                bin_tol = max(tol, 10 * spread)
+            compare_dmd(ours.dmd_tree[level, leaf], ref.dmd_tree[level, leaf], bin_tol)
             assert ours.partial_time_interval(level, leaf) == ref.partial_time_interval(level, leaf)
         for node in (None, 2**level - 1):
             po, pr = ours.partial_eigs(level, node), ref.partial_eigs(level, node)
@@ -358,7 +392,9 @@ def test_mrdmd_matches_pydmd(data, svd_rank):
     X = DATA[data]()
     ref = pydmd.MrDMD(pydmd.DMD(svd_rank=svd_rank), max_level=3, max_cycles=1).fit(X)
     ours = gearscope.MrDMD(gearscope.DMD(svd_rank=svd_rank), max_level=3, max_cycles=1).fit(X)
-    compare_mrdmd(ours, ref)
+    ulp = 1 + np.finfo(float).eps * np.random.default_rng(0).standard_normal(X.shape)
+    perturbed = pydmd.MrDMD(pydmd.DMD(svd_rank=svd_rank), max_level=3, max_cycles=1).fit(X * ulp)
+    compare_mrdmd(ours, ref, perturbed=perturbed)
 
 
 RANK_OF_LEVEL = [0, 0.97, 8, -1]
