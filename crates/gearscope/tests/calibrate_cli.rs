@@ -393,4 +393,24 @@ fn gzip_recordings_are_read_directly() {
     assert!(!ok);
     assert!(err.contains("cannot be decompressed"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
+    // a corrupt one (whole length, bytes of the compressed stream changed):
+    // the same
+    let mut corrupt = bytes.clone();
+    let mid = corrupt.len() / 2;
+    for b in &mut corrupt[mid..mid + 64] {
+        *b ^= 0x5a;
+    }
+    let bad = dir.path().join("corrupt.csv.gz");
+    std::fs::write(&bad, &corrupt).unwrap();
+    let (ok, _, err) = run(&[
+        "detect",
+        bad.to_str().unwrap(),
+        "--column",
+        "a4",
+        "--out",
+        dir.path().join("corrupt").to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(err.contains("cannot be decompressed"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
