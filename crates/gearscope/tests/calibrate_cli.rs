@@ -379,38 +379,29 @@ fn gzip_recordings_are_read_directly() {
         outs.push(std::fs::read(out.join("residual.npy")).unwrap());
     }
     assert_eq!(outs[0], outs[1]);
-    // a truncated gzip file: one sentence, non-zero exit
-    let bad = dir.path().join("bad.csv.gz");
-    std::fs::write(&bad, &bytes[..bytes.len() / 2]).unwrap();
-    let (ok, _, err) = run(&[
-        "detect",
-        bad.to_str().unwrap(),
-        "--column",
-        "a4",
-        "--out",
-        dir.path().join("bad").to_str().unwrap(),
-    ]);
-    assert!(!ok);
-    assert!(err.contains("cannot be decompressed"), "{err}");
-    assert_eq!(err.trim().lines().count(), 1, "{err}");
-    // a corrupt one (whole length, bytes of the compressed stream changed):
-    // the same
+    // a truncated and a corrupt gzip file (the whole length, bytes of the
+    // compressed stream changed): one sentence, non-zero exit
     let mut corrupt = bytes.clone();
     let mid = corrupt.len() / 2;
     for b in &mut corrupt[mid..mid + 64] {
         *b ^= 0x5a;
     }
-    let bad = dir.path().join("corrupt.csv.gz");
-    std::fs::write(&bad, &corrupt).unwrap();
-    let (ok, _, err) = run(&[
-        "detect",
-        bad.to_str().unwrap(),
-        "--column",
-        "a4",
-        "--out",
-        dir.path().join("corrupt").to_str().unwrap(),
-    ]);
-    assert!(!ok);
-    assert!(err.contains("cannot be decompressed"), "{err}");
-    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    for (name, content) in [
+        ("truncated", &bytes[..bytes.len() / 2]),
+        ("corrupt", &corrupt[..]),
+    ] {
+        let bad = dir.path().join(format!("{name}.csv.gz"));
+        std::fs::write(&bad, content).unwrap();
+        let (ok, _, err) = run(&[
+            "detect",
+            bad.to_str().unwrap(),
+            "--column",
+            "a4",
+            "--out",
+            dir.path().join(name).to_str().unwrap(),
+        ]);
+        assert!(!ok, "{name}");
+        assert!(err.contains("cannot be decompressed"), "{name}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{name}: {err}");
+    }
 }
