@@ -414,19 +414,16 @@ pub fn mrdmd_indicator(
             let excess = p - median;
             // and repeating: in most revolutions that cover both degrees,
             // that revolution's response there is a fraction of its peak's
-            let covering: Vec<&Vec<f64>> = per_degree
+            let (covering, repeating) = per_degree
                 .iter()
                 .filter(|rev| !rev[d].is_nan() && !rev[peak_degree].is_nan())
-                .collect();
-            let repeating = covering
-                .iter()
-                .filter(|rev| {
+                .fold((0usize, 0usize), |(c, r), rev| {
                     let x = rev[d] - median;
-                    x >= ONSET_FRACTION * (rev[peak_degree] - median)
-                        && x >= opts.min_strength * noise
-                })
-                .count();
-            own && 2 * repeating > covering.len()
+                    let repeats = x >= ONSET_FRACTION * (rev[peak_degree] - median)
+                        && x >= opts.min_strength * noise;
+                    (c + 1, r + repeats as usize)
+                });
+            own && 2 * repeating > covering
                 && excess >= ONSET_FRACTION * peak_excess
                 && excess >= opts.min_strength * noise
         })
