@@ -18,6 +18,12 @@
 //! max_cycles=1)`, `fit` and the reconstruction of snapshot 0); it is never
 //! run at paper scale, where the issue measured ~21 min for level 0 alone and
 //! an out-of-memory kill at 24 GB.
+//!
+//! `--population` is the other mode: the engine's cost on many seeded
+//! simulator signals as median, 90th percentile and worst case
+//! ([`population`]).
+
+mod population;
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -65,9 +71,64 @@ pub struct BenchArgs {
     /// Directory for the signals and the residuals.
     #[arg(long, default_value = "target/bench")]
     pub work_dir: PathBuf,
-    /// Internal: run one measurement `ENGINE SIGNAL DELAY MAX_LEVEL OUT` and print it.
+    /// Internal: run one measurement `ENGINE SIGNAL DELAY MAX_LEVEL OUT` and print it
+    /// (SIGNAL a float64 file or `sim:SCALE:SCENARIO:CASE:SEED`).
     #[arg(long, hide = true, num_args = 5)]
     pub child: Option<Vec<String>>,
+    /// Population mode: the engine on seeded simulator signals, median / 90th
+    /// percentile / worst of time and memory, beside PyDMD and the dense engine.
+    #[arg(long)]
+    pub population: bool,
+    /// Population scale: small (3000 samples, d = 2000, max_level 6), medium
+    /// (every 4th sample: 10051, 8001, 10) or paper (40201, 32000, 11).
+    #[arg(long, default_value = "medium", requires = "population")]
+    pub scale: String,
+    /// Population: seeds per scenario and case.
+    #[arg(long, default_value_t = 3, requires = "population")]
+    pub seeds: u64,
+    /// Population: the first turbulence seed.
+    #[arg(long, default_value_t = 30001, requires = "population")]
+    pub first_seed: u64,
+    /// Population: grid scenarios eE-wW (E 1-3, W 5 or 13), or all.
+    #[arg(
+        long,
+        default_value = "all",
+        value_delimiter = ',',
+        requires = "population"
+    )]
+    pub scenarios: Vec<String>,
+    /// Population: any of healthy, cracked, offset (offset-5, offset-100), trend.
+    #[arg(
+        long,
+        default_value = "healthy,cracked,offset,trend",
+        value_delimiter = ',',
+        requires = "population"
+    )]
+    pub cases: Vec<String>,
+    /// Population: crack severities of the cracked case.
+    #[arg(
+        long,
+        default_value = "0.10,0.13,0.16",
+        value_delimiter = ',',
+        requires = "population"
+    )]
+    pub severities: Vec<f64>,
+    /// Population: references run on the same signals (pydmd, dense or none;
+    /// never at paper scale).
+    #[arg(
+        long,
+        default_value = "pydmd,dense",
+        value_delimiter = ',',
+        requires = "population"
+    )]
+    pub references: Vec<String>,
+    /// Population: the engine measured (dense, hankel, hankel-fast).
+    #[arg(long, default_value = "hankel", requires = "population")]
+    pub engine: String,
+    /// Population: the JSONL file, one line per signal, appended and resumed
+    /// (default WORK_DIR/population-SCALE.jsonl).
+    #[arg(long, requires = "population")]
+    pub out: Option<PathBuf>,
 }
 
 /// The three sizes `(name, n, d, max_level)`.
@@ -131,10 +192,17 @@ fn child(args: &[String], rank: Rank) -> anyhow::Result<()> {
     let [name, signal, delay, max_level, out] = args else {
         bail!("--child needs ENGINE SIGNAL DELAY MAX_LEVEL OUT");
     };
-    let y = read_f64(&PathBuf::from(signal))?;
+    let y = if signal.starts_with("sim:") {
+        population::SignalSpec::parse_child_arg(signal)?.signal()?
+    } else {
+        read_f64(&PathBuf::from(signal))?
+    };
     let delay: usize = delay.parse()?;
     let max_level: usize = max_level.parse()?;
     let eng = engine(name)?;
+    // the peak from here on is the decomposition's (plus the signal and the
+    // process's baseline), not the simulation's
+    crate::resources::reset_peak_rss();
     let opts = MrdmdOptions {
         dmd: DmdOptions {
             rank,
@@ -202,11 +270,24 @@ fn rel_l2(a: &[f64], b: &[f64]) -> f64 {
     (num / den).sqrt()
 }
 
+/// The `--svd-rank` rule as `bench_pydmd.py` takes it.
+fn pydmd_rank(svd_rank: &str) -> anyhow::Result<String> {
+    Ok(match Rank::parse(svd_rank)? {
+        Rank::OptimalHardThreshold => "0".to_string(),
+        Rank::Full => "-1".to_string(),
+        Rank::Energy(f) => f.to_string(),
+        Rank::Fixed(r) => r.to_string(),
+    })
+}
+
 /// Runs `gearscope bench`.
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let rank = Rank::parse(&args.svd_rank)?;
     if let Some(c) = &args.child {
         return child(c, rank);
+    }
+    if args.population {
+        return population::run(&args);
     }
     if args.runs == 0 || args.paper_runs == 0 {
         bail!("the number of runs must be at least 1");
@@ -228,12 +309,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.work_dir)
         .with_context(|| format!("cannot create {}", args.work_dir.display()))?;
     let exe = std::env::current_exe().context("cannot find the gearscope binary")?;
-    let pydmd_rank = match rank {
-        Rank::OptimalHardThreshold => "0".to_string(),
-        Rank::Full => "-1".to_string(),
-        Rank::Energy(f) => f.to_string(),
-        Rank::Fixed(r) => r.to_string(),
-    };
+    let pydmd_rank = pydmd_rank(&args.svd_rank)?;
     println!(
         "| size | n | d | max_level | engine | runs | wall (s, median) | CPU (s, median) | peak memory (MB) | first-bin rank/slow per level | r_0 rel. diff. vs PyDMD | PyDMD wall (s) | PyDMD CPU (s) | PyDMD peak (MB) | wall speed-up | CPU speed-up |"
     );
