@@ -378,7 +378,7 @@ pub(super) fn confirm_in_gram_subspace(
         );
     }
     if angle <= CUT_ANGLE_LIMIT {
-        let refit = solve_in_subspace(ops, corr, data, options, &gram.v, r).ok()?;
+        let refit = solve_in_subspace(ops, corr, data, options, (&gram.v, &gram.sigma), r).ok()?;
         return slow_fits_agree(ops, corr, data, options, gram, &refit, "the Gram fit's")
             .then_some(refit);
     }
@@ -399,9 +399,14 @@ pub(super) fn confirm_in_gram_subspace(
     if !(angle <= CUT_ANGLE_LIMIT) {
         return None;
     }
-    let wide = solve_in_subspace(ops, corr, data, options, &ve, r).ok()?;
+    // the Gram's singular value estimates, the Cholesky refit's scales
+    // (an estimate that is not positive sends the refit to its Householder
+    // QR)
+    let scale: Vec<f64> = vals.iter().take(k).map(|l| l.max(0.0).sqrt()).collect();
+    let wide = solve_in_subspace(ops, corr, data, options, (&ve, &scale), r).ok()?;
     let half = ve.subcols(0, (r + k) / 2).to_owned();
-    let narrow = solve_in_subspace(ops, corr, data, options, &half, r).ok()?;
+    let narrow =
+        solve_in_subspace(ops, corr, data, options, (&half, &scale[..half.ncols()]), r).ok()?;
     let what = format!("the refit's in {} eigenvectors", half.ncols());
     slow_fits_agree(ops, corr, data, options, &narrow, &wide, &what).then_some(wide)
 }

@@ -264,18 +264,44 @@ fn dmd_of(
 /// `Σ⁻¹`-weighted mixing, `δ/(σ_l σ_m)`) this does not; the subspace itself
 /// is the Gram's. `2 (d+1) (2k+1)²` flops instead of [`solve_explicit`]'s
 /// `2 (d+1) L²` and an `L × L` SVD.
+///
+/// The same triplets come cheaper by the Cholesky QR of `X V Σ⁻¹`
+/// ([`solve_in_own_subspace`]'s algorithm: `3 (d+1) k²` flops, no
+/// `(d+1) × (2k+1)` matrix and reflectors) wherever that is well
+/// conditioned, which the Gram's own eigenvectors and their singular value
+/// estimates `scale` (`‖X v_j‖`, `k` of them) make it: so that is tried
+/// first, and the Householder QR of `Z` above is taken only where the
+/// Cholesky factor is refused (`‖U₀ᵀU₀ − I‖_F > 0.5`, or not positive
+/// definite). Either way the result is the Rayleigh–Ritz refit in
+/// `span V`; the Cholesky one keeps no row-space factor (its modes' images
+/// are FFT products, as a Gram fit's are).
 pub(super) fn solve_in_subspace(
     ops: &HankelOps,
     corr: &[Correction],
     data: &BinData,
     options: &MrdmdOptions,
-    basis: &Mat<f64>,
+    (basis, scale): (&Mat<f64>, &[f64]),
     r: usize,
 ) -> Result<Solved> {
     let rows = ops.d + 1;
     let nx = data.len - 1;
     let k = basis.ncols();
     debug_assert!(r <= k);
+    if scale.len() == k {
+        if let Some(fit) = solve_in_own_subspace_by(
+            ops,
+            corr,
+            data,
+            options,
+            (basis, scale, r),
+            (OWN_SUBSPACE_BLOCK, OWN_SUBSPACE_STORED_BYTES),
+        )? {
+            return Ok(fit);
+        }
+        if super::trace::trace_on() {
+            eprintln!("mrdmd trace: refit in the Gram's subspace: the Cholesky QR is refused; Householder QR of [X V, Ȳ V, x₀]");
+        }
+    }
     let e0 = unit_column(nx, 0);
     let mut z = Mat::<f64>::zeros(rows, 2 * k + 1);
     for (c, a, c0) in [(0, basis, 0), (k, basis, 1), (2 * k, &e0, 0)] {
@@ -361,33 +387,42 @@ pub(super) fn solve_in_own_subspace(
     options: &MrdmdOptions,
     fit: &Solved,
 ) -> Result<Option<Solved>> {
+    let r = fit.sigma.len();
     solve_in_own_subspace_by(
         ops,
         corr,
         data,
         options,
-        fit,
+        (&fit.v, &fit.sigma, r),
         (OWN_SUBSPACE_BLOCK, OWN_SUBSPACE_STORED_BYTES),
     )
 }
 
-/// [`solve_in_own_subspace`] with its block size and the largest `U₀` it
-/// keeps whole as parameters (the tests take both ways).
+/// [`solve_in_own_subspace`] for a basis `v` (`nx × k`, orthonormal
+/// columns) with the scales `sigma` (`k` estimates of `‖X v_j‖`, so that
+/// `U₀ = X v Σ⁻¹` has nearly unit columns) keeping the top `keep ≤ k`
+/// triplets of `X` restricted to `span v`; the block size and the largest
+/// `U₀` it keeps whole as parameters (the tests take both ways).
 fn solve_in_own_subspace_by(
     ops: &HankelOps,
     corr: &[Correction],
     data: &BinData,
     options: &MrdmdOptions,
-    fit: &Solved,
+    (basis, sigma, keep): (&Mat<f64>, &[f64], usize),
     (block, stored_bytes): (usize, f64),
 ) -> Result<Option<Solved>> {
     let rows = ops.d + 1;
     let nx = data.len - 1;
-    let r = fit.sigma.len();
-    if r == 0 || fit.v.nrows() != nx || fit.v.ncols() != r {
+    let r = sigma.len();
+    if r == 0
+        || keep == 0
+        || keep > r
+        || basis.nrows() != nx
+        || basis.ncols() != r
+        || sigma.iter().any(|&x| !(x > 0.0 && x.is_finite()))
+    {
         return Ok(None);
     }
-    let sigma = &fit.sigma;
     // U₀ = X V Σ⁻¹ and ȲV by blocks of columns: M = U₀ᵀU₀, U₀ᵀx₀ and
     // N = U₀ᵀȲV block by block. Where all of U₀ is larger than
     // `stored_bytes`, its blocks are recomputed for every
@@ -398,7 +433,7 @@ fn solve_in_own_subspace_by(
         .map(|j0| (j0, block.min(r - j0)))
         .collect();
     let u_block = |(j0, cols): (usize, usize)| -> Mat<f64> {
-        let vs = Mat::from_fn(nx, cols, |i, k| fit.v[(i, j0 + k)] / sigma[j0 + k]);
+        let vs = Mat::from_fn(nx, cols, |i, k| basis[(i, j0 + k)] / sigma[j0 + k]);
         data.data_times(ops, corr, 0, &vs)
     };
     let stored: Option<Vec<Mat<f64>>> = (8.0 * rows as f64 * r as f64 <= stored_bytes)
@@ -419,7 +454,7 @@ fn solve_in_own_subspace_by(
             Some(all) => all[bi].clone(),
             None => u_block((i0, ci)),
         };
-        let vb = fit.v.as_ref().subcols(i0, ci).to_owned();
+        let vb = basis.as_ref().subcols(i0, ci).to_owned();
         let yi = data.data_times(ops, corr, 1, &vb);
         c.as_mut()
             .subrows_mut(i0, ci)
@@ -466,13 +501,14 @@ fn solve_in_own_subspace_by(
     // K = Lᵀ Σ
     let k = Mat::from_fn(r, r, |i, j| if i <= j { l[(j, i)] * sigma[j] } else { 0.0 });
     let svd = k.thin_svd().map_err(|_| Error::NoConvergence("the SVD"))?;
-    let s: Vec<f64> = svd.S().column_vector().iter().copied().collect();
-    if s.iter().any(|&x| !(x > 0.0)) {
+    let s: Vec<f64> = svd.S().column_vector().iter().take(keep).copied().collect();
+    if s.len() < keep || s.iter().any(|&x| !(x > 0.0)) {
         return Ok(None);
     }
-    let p = svd.U().to_owned();
-    let g = svd.V().to_owned();
-    let v: Mat<f64> = &fit.v * &g;
+    // the top `keep` triplets (faer's singular values are non-increasing)
+    let p = svd.U().subcols(0, keep).to_owned();
+    let g = svd.V().subcols(0, keep).to_owned();
+    let v: Mat<f64> = basis * &g;
     // L⁻¹ A for a matrix A (r × c)
     let l_solve = |a: Mat<f64>| -> Mat<f64> {
         let mut a = a;
@@ -492,7 +528,7 @@ fn solve_in_own_subspace_by(
     // Ã = Pᵀ L⁻¹ N G S⁻¹
     let mut atilde: Mat<f64> = p.transpose() * l_solve(n) * &g;
     for (c, &sc) in s.iter().enumerate() {
-        for i in 0..r {
+        for i in 0..keep {
             atilde[(i, c)] /= sc;
         }
     }
@@ -500,7 +536,7 @@ fn solve_in_own_subspace_by(
         ModeKind::Projected => (None, bx_projected),
         ModeKind::Exact => {
             // B = Ȳ V G S⁻¹ = (ȲV) T
-            let t = Mat::from_fn(r, r, |i, c| g[(i, c)] / s[c]);
+            let t = Mat::from_fn(r, keep, |i, c| g[(i, c)] / s[c]);
             let gy: Mat<f64> = yv_all.transpose() * &yv_all;
             let sb: Mat<f64> = t.transpose() * &gy * &t;
             let c: Mat<f64> = yv_all.transpose() * x0.as_mat();
@@ -634,9 +670,16 @@ mod tests {
             // the modes' images are FFT products (no row-space factor)
             assert!(refit.row_space.is_none());
             // U₀ recomputed by blocks of 4 columns gives the same refit
-            let by_blocks = solve_in_own_subspace_by(&ops, &[], &data, &options, &mixed, (4, 0.0))
-                .unwrap()
-                .unwrap();
+            let by_blocks = solve_in_own_subspace_by(
+                &ops,
+                &[],
+                &data,
+                &options,
+                (&mixed.v, &mixed.sigma, mixed.sigma.len()),
+                (4, 0.0),
+            )
+            .unwrap()
+            .unwrap();
             for (a, b) in by_blocks.sigma.iter().zip(&refit.sigma) {
                 assert!((a - b).abs() <= 1e-13 * b, "{modes:?}: blocks σ {a} vs {b}");
             }
@@ -652,6 +695,83 @@ mod tests {
             assert!(solve_in_own_subspace(&ops, &[], &data, &options, &bad)
                 .unwrap()
                 .is_none());
+        }
+    }
+
+    /// The refit in a subspace ([`solve_in_subspace`]) by the Cholesky QR of
+    /// `X V Σ⁻¹` (scales given) gives the Householder QR's triplets,
+    /// eigenvalues and reconstructions (scales not given), for a basis of
+    /// `r` directions and for a wider one of `k > r` (the top `r` triplets
+    /// kept), both mode kinds; and it keeps no row-space factor.
+    #[test]
+    fn refit_in_a_subspace_by_cholesky_matches_the_householder_qr() {
+        let (n, d) = (420, 150);
+        let mut noise = rnd(23);
+        let y: Vec<f64> = tones_on_offset(n, 0.4)
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + 0.3 * (0.71 * i as f64).sin() + 1e-3 * noise())
+            .collect();
+        let ops = HankelOps::new(&y, d);
+        let len = n - d;
+        let data = BinData::new(&[], 0, len);
+        for modes in [ModeKind::Projected, ModeKind::Exact] {
+            let mut options = MrdmdOptions::default();
+            options.dmd.rank = Rank::Fixed(14);
+            options.dmd.modes = modes;
+            let trace = Trace::start(0, 0, len);
+            let exact = solve_explicit(&ops, &[], &data, &options, &trace).unwrap();
+            let k = exact.sigma.len();
+            assert_eq!(k, 14);
+            // a basis of the top k directions mixed inside its span, with
+            // scales off by up to 10⁻⁴ relative
+            let mut g = rnd(7);
+            let a = Mat::from_fn(k, k, |i, j| if i == j { 1.0 } else { 1e-3 * g() });
+            let rot = a.qr().compute_Q().to_owned();
+            let basis: Mat<f64> = &exact.v * &rot;
+            let scale: Vec<f64> = exact.sigma.iter().map(|s| s * (1.0 + 1e-4 * g())).collect();
+            for (cols, r) in [(9, 9), (k, 9)] {
+                let b = basis.subcols(0, cols).to_owned();
+                let by_cholesky =
+                    solve_in_subspace(&ops, &[], &data, &options, (&b, &scale[..cols]), r).unwrap();
+                let by_householder =
+                    solve_in_subspace(&ops, &[], &data, &options, (&b, &[]), r).unwrap();
+                assert!(by_cholesky.row_space.is_none());
+                assert!(by_householder.row_space.is_some());
+                assert_eq!(by_cholesky.sigma.len(), r);
+                for (a, b) in by_cholesky.sigma.iter().zip(&by_householder.sigma) {
+                    assert!((a - b).abs() <= 1e-12 * b, "{modes:?} {cols}: σ {a} vs {b}");
+                }
+                for l in &by_householder.eigenvalues {
+                    let near = by_cholesky
+                        .eigenvalues
+                        .iter()
+                        .map(|m| (m - l).norm())
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(
+                        near < 1e-10,
+                        "{modes:?} {cols}: eigenvalue {l} missed by {near:e}"
+                    );
+                }
+                let x0 = reconstruction(&ops, &data, &by_householder, 0);
+                let norm = x0.iter().map(|v| v * v).sum::<f64>().sqrt();
+                for j in [0, len - 2] {
+                    let (e, f) = (
+                        reconstruction(&ops, &data, &by_householder, j),
+                        reconstruction(&ops, &data, &by_cholesky, j),
+                    );
+                    let diff = e
+                        .iter()
+                        .zip(&f)
+                        .map(|(a, b)| (a - b).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    assert!(
+                        diff < 1e-10 * norm,
+                        "{modes:?} {cols}: column {j}: {diff:e}"
+                    );
+                }
+            }
         }
     }
 
