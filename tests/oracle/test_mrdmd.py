@@ -297,6 +297,42 @@ def test_hankel_engine_on_offsets_and_trends(gs, offset, trend):
     assert out["levels"][0][0]["fit"] in ("gram", "refined"), out["levels"][0][0]["fit"]
 
 
+def _offset_case_with_a_deflated_slow_mode():
+    """The case of `checks/offsets_and_trends.py` (seed 0) that the deflated
+    fit missed: n 1629, d 896, two tones on an offset of 1, noise 4e-5."""
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        n = int(rng.integers(900, 2200))
+        d = int(rng.integers(n // 3, 3 * n // 4))
+        t = np.arange(n)
+        f1, f2 = rng.uniform(0.01, 0.2, 2)
+        off = rng.choice([0.0, 1.0, 5.0, 30.0, 50.0, 200.0]) * rng.choice([-1, 1])
+        tr = rng.choice([0.0, 0.0, 3.0, 20.0]) * rng.choice([-1, 1])
+        noise = 10.0 ** rng.uniform(-6, -2)
+        y = off + tr * t / n + np.cos(f1 * t) + 0.4 * np.sin(f2 * t + 1.0) + noise * rng.standard_normal(n)
+        if (n, d) == (1629, 896):
+            return y, d
+    raise AssertionError("the generator no longer draws the case")
+
+
+@pytest.mark.parametrize("max_level", [0, 4])
+def test_hankel_deflated_fit_with_a_slow_mode_matches_pydmd(gs, max_level):
+    """A level-0 bin whose Gram fit has a noise-mode pair within its error of
+    the slow-mode boundary goes to the deflated Gram, which resolves it and
+    keeps the offset's slow mode. The deflated fit's error model put its
+    slow reconstruction within 2.3e-8 of the truth; it was 6.3e-5 off and
+    r_0 2.8e-6 from PyDMD's (and level 2 gained a slow mode PyDMD does not
+    have). A deflated fit with slow modes is therefore always refitted in
+    its own subspace: r_0 within 3e-14 of PyDMD's at level 0."""
+    y, d = _offset_case_with_a_deflated_slow_mode()
+    X = hankel(y, d)
+    r0, want = _pydmd_r0_and_slow_counts(X, 20, max_level)
+    out = gs._core.time_delay_mrdmd(y, d, svd_rank=20.0, max_level=max_level, engine="hankel")
+    assert [len(b[0]["slow_eigs"]) for b in out["levels"]] == want
+    assert rel_l2(out["residuals"][0], r0) < 1e-9
+    assert out["levels"][0][0]["fit"] == "deflated-refined", out["levels"][0][0]["fit"]
+
+
 @pytest.mark.parametrize("seed", [0, 4])
 def test_hankel_engine_on_random_low_noise_signals(gs, seed):
     """Randomised low-noise signals, six rank rules, max_level 4: wherever the

@@ -112,6 +112,21 @@ impl Solved {
     }
 }
 
+/// Whether a fit has slow modes (`|ln λ| < 2π max_cycles / L`).
+///
+/// A deflated fit ([`super::refine`]) that has them is always refitted in
+/// its own subspace, whatever its error model says (docs/engine.md,
+/// "Refit of a deflated fit in its own subspace"): on a randomised check
+/// (`tests/oracle/checks/offsets_and_trends.py`, seed 0: two tones on an
+/// offset of 1, noise 4·10⁻⁵, rank 20, 733 columns) a deflated fit whose
+/// model put its slow reconstructions within `2.3·10⁻⁸` of the truth was
+/// `6.3·10⁻⁵` off, and `r_0` `2.8·10⁻⁶` from PyDMD's; its refit was within
+/// `2.5·10⁻¹⁴`. The refit costs `3 (d+1) r²` flops and an `r × r`
+/// eigen-decomposition, against the deflated Gram's `L × L` one.
+pub(super) fn has_slow_modes(fit: &Solved, options: &MrdmdOptions, len: usize) -> bool {
+    !slow_indices(&fit.eigenvalues, options.max_cycles, len).is_empty()
+}
+
 /// The first column of the bin's modes' basis `B` in the bin's data: `X`
 /// (projected modes) or `Ȳ` (exact modes).
 pub(super) fn basis_column(modes: ModeKind) -> usize {
@@ -224,6 +239,25 @@ pub(super) fn fit_bin(
                     Some(delta) => {
                         let check = (delta, force > Force::No);
                         match gram_slow_error(ops, corr, &data, options, &solved, check) {
+                            // a deflated fit with slow modes: always its own
+                            // subspace (the error model of deflated fits can
+                            // miss the slow modes' error: `has_slow_modes`)
+                            SlowCheck::Resolved(_)
+                                if solved.deflation.is_some()
+                                    && has_slow_modes(&solved, options, len) =>
+                            {
+                                let refit = confirm_deflated_in_own_subspace(
+                                    ops, corr, &data, options, &solved,
+                                );
+                                trace.mark("refit in the deflated fit's own subspace");
+                                match refit {
+                                    Some(refit) => (refit, Fit::DeflatedRefined),
+                                    None => (
+                                        explicit("the refit in the deflated fit's own subspace does not confirm the slow modes")?,
+                                        Fit::ExplicitData,
+                                    ),
+                                }
+                            }
                             SlowCheck::Resolved(e) => {
                                 slow_error = e;
                                 let fit = if solved.deflation.is_some() {
@@ -271,10 +305,12 @@ pub(super) fn fit_bin(
                                                 &s,
                                                 (delta, false),
                                             ) {
-                                                SlowCheck::Resolved(e) => {
+                                                SlowCheck::Resolved(e)
+                                                    if !has_slow_modes(&s, options, len) =>
+                                                {
                                                     Some((s, e, Fit::Deflated))
                                                 }
-                                                SlowCheck::TooLarge => {
+                                                SlowCheck::Resolved(_) | SlowCheck::TooLarge => {
                                                     let refit = confirm_deflated_in_own_subspace(
                                                         ops, corr, &data, options, &s,
                                                     );
