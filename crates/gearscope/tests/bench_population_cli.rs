@@ -94,6 +94,24 @@ fn small_population_writes_lines_and_a_summary_and_resumes() {
     );
     assert_eq!(std::fs::read_to_string(&out).unwrap(), text2);
     assert!(stdout.contains("| all | 4 |"), "{stdout}");
+
+    // a line cut off by a kill is dropped and its signal measured again
+    let last = text2.lines().last().unwrap();
+    let cut = &text2[..text2.len() - last.len() / 2 - 1];
+    std::fs::write(&out, cut).unwrap();
+    let (ok, stdout, stderr) = run(&pop_args(out_s, work_s, "2"));
+    assert!(ok, "{stderr}");
+    assert!(stderr.contains("last line was cut off"), "{stderr}");
+    assert!(
+        stderr.contains("1 signals to measure, 3 already"),
+        "{stderr}"
+    );
+    let text3 = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(text3.lines().count(), 4, "{text3}");
+    for l in text3.lines() {
+        serde_json::from_str::<serde_json::Value>(l).unwrap();
+    }
+    assert!(stdout.contains("| all | 4 |"), "{stdout}");
 }
 
 #[test]

@@ -560,7 +560,8 @@ fn group_order(r: &Record) -> (u8, u32, u32) {
 
 /// The Markdown summary of `records` (one scale): per group the count, wall,
 /// CPU and peak RSS as median / 90th percentile / worst, and per reference
-/// the speed-ups (median / worst) and the largest `r_0` difference.
+/// the speed-ups (median / worst), its own peak RSS (median / worst) and the
+/// largest `r_0` difference.
 pub fn summary(records: &[Record], scale: &Scale) -> String {
     let refs: BTreeSet<String> = records
         .iter()
@@ -595,9 +596,9 @@ pub fn summary(records: &[Record], scale: &Scale) -> String {
         let n = name(r);
         let _ = write!(
             head,
-            " wall speed-up vs {n} median / worst | CPU speed-up vs {n} median / worst | largest r_0 rel. diff. vs {n} |"
+            " wall speed-up vs {n} median / worst | CPU speed-up vs {n} median / worst | {n} peak RSS median / worst | largest r_0 rel. diff. vs {n} |"
         );
-        rule.push_str("---|---|---|");
+        rule.push_str("---|---|---|---|");
     }
     let _ = writeln!(s, "{head}\n{rule}");
     for (label, recs) in rows {
@@ -622,6 +623,7 @@ pub fn summary(records: &[Record], scale: &Scale) -> String {
         for rn in &refs {
             let mut ws = Vec::new();
             let mut cs = Vec::new();
+            let mut peaks = Vec::new();
             let mut diff: Option<f64> = None;
             for r in &recs {
                 let Some(x) = r.references.get(rn) else {
@@ -632,6 +634,9 @@ pub fn summary(records: &[Record], scale: &Scale) -> String {
                 }
                 if let Some(c) = x.cpu_seconds {
                     cs.push(c / r.cpu_seconds);
+                }
+                if let Some(p) = x.peak_rss_bytes {
+                    peaks.push(p as f64);
                 }
                 if let Some(d) = x.r0_rel_diff {
                     diff = Some(diff.map_or(d, |m: f64| m.max(d)));
@@ -647,7 +652,12 @@ pub fn summary(records: &[Record], scale: &Scale) -> String {
                 )
             };
             let d = diff.map_or("–".into(), |d| format!("{d:.1e}"));
-            let _ = write!(s, " {} | {} | {d} |", pair(&ws), pair(&cs));
+            let peak = format!(
+                "{} / {}",
+                fmt_mb(percentile(&peaks, 50.0)),
+                fmt_mb(percentile(&peaks, 100.0))
+            );
+            let _ = write!(s, " {} | {} | {peak} | {d} |", pair(&ws), pair(&cs));
         }
         s.push('\n');
     }
@@ -745,14 +755,19 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             "{}: its last line was cut off (a killed run); that signal is measured again",
             out_path.display()
         );
+        // the cut-off line removed (atomically), so the file stays all records
+        let whole = text.rfind('\n').map_or("", |i| &text[..=i]);
+        crate::io::write_atomic(&out_path, whole.as_bytes())
+            .with_context(|| format!("cannot write --out {}", out_path.display()))?;
     }
     let mut file = std::fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(&out_path)
         .with_context(|| format!("cannot write --out {}", out_path.display()))?;
-    // a cut-off last line is ended, so the next record starts a line of its own
-    if !text.is_empty() && !text.ends_with('\n') {
+    // a complete last line without its newline is ended, so the next record
+    // starts a line of its own
+    if !cut && !text.is_empty() && !text.ends_with('\n') {
         file.write_all(b"\n")
             .with_context(|| format!("cannot write --out {}", out_path.display()))?;
     }
