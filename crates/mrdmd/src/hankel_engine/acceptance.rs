@@ -399,14 +399,14 @@ pub(super) fn confirm_in_gram_subspace(
     if !(angle <= CUT_ANGLE_LIMIT) {
         return None;
     }
-    // the Gram's singular value estimates, the Cholesky refit's scales
-    // (an estimate that is not positive sends the refit to its Householder
-    // QR)
-    let scale: Vec<f64> = vals.iter().take(k).map(|l| l.max(0.0).sqrt()).collect();
-    let wide = solve_in_subspace(ops, corr, data, options, (&ve, &scale), r).ok()?;
+    // the Householder QR (no scales): the directions beyond the cut can
+    // have singular values below the Gram's error, which leaves the
+    // Cholesky QR's scales unknown (with them taken from the Gram, an
+    // offset of 10⁴ in the oracle tests' unusual signals gave `r_0`
+    // 2.4e-6 from PyDMD's instead of 6.2e-7)
+    let wide = solve_in_subspace(ops, corr, data, options, (&ve, &[]), r).ok()?;
     let half = ve.subcols(0, (r + k) / 2).to_owned();
-    let narrow =
-        solve_in_subspace(ops, corr, data, options, (&half, &scale[..half.ncols()]), r).ok()?;
+    let narrow = solve_in_subspace(ops, corr, data, options, (&half, &[]), r).ok()?;
     let what = format!("the refit's in {} eigenvectors", half.ncols());
     slow_fits_agree(ops, corr, data, options, &narrow, &wide, &what).then_some(wide)
 }

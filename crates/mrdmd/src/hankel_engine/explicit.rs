@@ -267,12 +267,16 @@ fn dmd_of(
 ///
 /// The same triplets come cheaper by the Cholesky QR of `X V Σ⁻¹`
 /// ([`solve_in_own_subspace`]'s algorithm: `3 (d+1) k²` flops, no
-/// `(d+1) × (2k+1)` matrix and reflectors) wherever that is well
-/// conditioned, which the Gram's own eigenvectors and their singular value
-/// estimates `scale` (`‖X v_j‖`, `k` of them) make it: so that is tried
-/// first, and the Householder QR of `Z` above is taken only where the
+/// `(d+1) × (2k+1)` matrix and reflectors) where that is well
+/// conditioned: given the scales `scale` (`‖X v_j‖`, `k` of them) it is
+/// tried first, and the Householder QR of `Z` above is taken where the
 /// Cholesky factor is refused (`‖U₀ᵀU₀ − I‖_F > 0.5`, or not positive
-/// definite). Either way the result is the Rayleigh–Ritz refit in
+/// definite) or no scales are given (`scale` empty). The caller gives
+/// them for the Gram fit's own `r` directions, whose singular values the
+/// refit's cut-angle condition (`δ/(σ_r² − λ_{r+1}) ≤ 10⁻²`, so
+/// `σ_r² ≥ 100 δ`) fixes to better than 1 %, and not for a wider
+/// subspace, whose directions beyond the cut can lie below the Gram's
+/// error. Either way the result is the Rayleigh–Ritz refit in
 /// `span V`; the Cholesky one keeps no row-space factor (its modes' images
 /// are FFT products, as a Gram fit's are).
 pub(super) fn solve_in_subspace(
@@ -593,6 +597,38 @@ mod tests {
             .collect()
     }
 
+    /// `got` has `want`'s singular values (to `10⁻¹²` relative), its
+    /// eigenvalues (to `10⁻¹⁰`) and its reconstructions of bin columns 0
+    /// and `L − 2` (to `10⁻¹⁰` of the first).
+    fn assert_same_fit(ops: &HankelOps, data: &BinData, want: &Solved, got: &Solved, what: &str) {
+        for (a, b) in got.sigma.iter().zip(&want.sigma) {
+            assert!((a - b).abs() <= 1e-12 * b, "{what}: σ {a} vs {b}");
+        }
+        for l in &want.eigenvalues {
+            let near = got
+                .eigenvalues
+                .iter()
+                .map(|m| (m - l).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(near < 1e-10, "{what}: eigenvalue {l} missed by {near:e}");
+        }
+        let x0 = reconstruction(ops, data, want, 0);
+        let scale = x0.iter().map(|v| v * v).sum::<f64>().sqrt();
+        for j in [0, data.len - 2] {
+            let (e, f) = (
+                reconstruction(ops, data, want, j),
+                reconstruction(ops, data, got, j),
+            );
+            let diff = e
+                .iter()
+                .zip(&f)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(diff < 1e-10 * scale, "{what}: column {j}: {diff:e}");
+        }
+    }
+
     /// The refit in a fit's own subspace ([`solve_in_own_subspace`]) of a
     /// basis that spans the data's top-`r` right singular subspace but is
     /// mixed inside it (a rotation of `10⁻³`) with singular values off by
@@ -641,32 +677,7 @@ mod tests {
             let refit = solve_in_own_subspace(&ops, &[], &data, &options, &mixed)
                 .unwrap()
                 .expect("a nearly orthonormal basis is refitted");
-            for (a, b) in refit.sigma.iter().zip(&exact.sigma) {
-                assert!((a - b).abs() <= 1e-12 * b, "{modes:?}: σ {a} vs {b}");
-            }
-            for l in &exact.eigenvalues {
-                let near = refit
-                    .eigenvalues
-                    .iter()
-                    .map(|m| (m - l).norm())
-                    .fold(f64::INFINITY, f64::min);
-                assert!(near < 1e-10, "{modes:?}: eigenvalue {l} missed by {near:e}");
-            }
-            let x0 = reconstruction(&ops, &data, &exact, 0);
-            let scale = x0.iter().map(|v| v * v).sum::<f64>().sqrt();
-            for j in [0, len - 2] {
-                let (e, f) = (
-                    reconstruction(&ops, &data, &exact, j),
-                    reconstruction(&ops, &data, &refit, j),
-                );
-                let diff = e
-                    .iter()
-                    .zip(&f)
-                    .map(|(a, b)| (a - b).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
-                assert!(diff < 1e-10 * scale, "{modes:?}: column {j}: {diff:e}");
-            }
+            assert_same_fit(&ops, &data, &exact, &refit, &format!("{modes:?}"));
             // the modes' images are FFT products (no row-space factor)
             assert!(refit.row_space.is_none());
             // U₀ recomputed by blocks of 4 columns gives the same refit
@@ -739,38 +750,8 @@ mod tests {
                 assert!(by_cholesky.row_space.is_none());
                 assert!(by_householder.row_space.is_some());
                 assert_eq!(by_cholesky.sigma.len(), r);
-                for (a, b) in by_cholesky.sigma.iter().zip(&by_householder.sigma) {
-                    assert!((a - b).abs() <= 1e-12 * b, "{modes:?} {cols}: σ {a} vs {b}");
-                }
-                for l in &by_householder.eigenvalues {
-                    let near = by_cholesky
-                        .eigenvalues
-                        .iter()
-                        .map(|m| (m - l).norm())
-                        .fold(f64::INFINITY, f64::min);
-                    assert!(
-                        near < 1e-10,
-                        "{modes:?} {cols}: eigenvalue {l} missed by {near:e}"
-                    );
-                }
-                let x0 = reconstruction(&ops, &data, &by_householder, 0);
-                let norm = x0.iter().map(|v| v * v).sum::<f64>().sqrt();
-                for j in [0, len - 2] {
-                    let (e, f) = (
-                        reconstruction(&ops, &data, &by_householder, j),
-                        reconstruction(&ops, &data, &by_cholesky, j),
-                    );
-                    let diff = e
-                        .iter()
-                        .zip(&f)
-                        .map(|(a, b)| (a - b).powi(2))
-                        .sum::<f64>()
-                        .sqrt();
-                    assert!(
-                        diff < 1e-10 * norm,
-                        "{modes:?} {cols}: column {j}: {diff:e}"
-                    );
-                }
+                let what = format!("{modes:?} {cols}");
+                assert_same_fit(&ops, &data, &by_householder, &by_cholesky, &what);
             }
         }
     }

@@ -238,14 +238,21 @@ pub(super) fn fit_bin(
                     None => (solved, Fit::Krylov),
                     Some(delta) => {
                         let check = (delta, force > Force::No);
-                        match gram_slow_error(ops, corr, &data, options, &solved, check) {
-                            // a deflated fit with slow modes: always its own
-                            // subspace (the error model of deflated fits can
-                            // miss the slow modes' error: `has_slow_modes`)
-                            SlowCheck::Resolved(_)
-                                if solved.deflation.is_some()
-                                    && has_slow_modes(&solved, options, len) =>
-                            {
+                        let slow_check = gram_slow_error(ops, corr, &data, options, &solved, check);
+                        // a deflated fit goes to its own subspace where its slow
+                        // modes' estimated error is too large, and wherever it
+                        // has slow modes (its error model can miss their error:
+                        // `has_slow_modes`); the arms below then see only Gram
+                        // fits, deflated fits without slow modes or a forced
+                        // explicit fit
+                        let own_subspace = solved.deflation.is_some()
+                            && match slow_check {
+                                SlowCheck::Resolved(_) => has_slow_modes(&solved, options, len),
+                                SlowCheck::TooLarge => force != Force::Explicit,
+                                SlowCheck::Boundary => false,
+                            };
+                        match slow_check {
+                            _ if own_subspace => {
                                 let refit = confirm_deflated_in_own_subspace(
                                     ops, corr, &data, options, &solved,
                                 );
@@ -341,23 +348,6 @@ pub(super) fn fit_bin(
                                 ),
                                 None => (explicit(why)?, Fit::ExplicitData),
                             }
-                            }
-                            // a deflated fit: its own subspace first (the arms
-                            // below see only Gram fits or a forced explicit fit)
-                            SlowCheck::TooLarge
-                                if force != Force::Explicit && solved.deflation.is_some() =>
-                            {
-                                let refit = confirm_deflated_in_own_subspace(
-                                    ops, corr, &data, options, &solved,
-                                );
-                                trace.mark("refit in the deflated fit's own subspace");
-                                match refit {
-                                    Some(refit) => (refit, Fit::DeflatedRefined),
-                                    None => (
-                                        explicit("the refit in the deflated fit's own subspace does not confirm the slow modes")?,
-                                        Fit::ExplicitData,
-                                    ),
-                                }
                             }
                             SlowCheck::TooLarge
                                 if force == Force::Explicit
