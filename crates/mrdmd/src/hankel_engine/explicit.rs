@@ -637,10 +637,25 @@ mod tests {
     /// eigenvalues and reconstructions (to `10⁻¹⁰` of the data: rounding
     /// of `O(ε κ)` with `κ = σ₁/σ_r ≤ 10³` here), for both mode kinds; a
     /// basis far from orthonormal images is refused.
-    #[test]
-    fn refit_in_own_subspace_matches_the_explicit_fit() {
+    /// Three tones on an offset with noise `10⁻³` (420 samples, delay 150),
+    /// the explicit fit of its level-0 bin at a fixed rank, and a rotation
+    /// close to `I` (the orthonormal factor of `I + 10⁻³ A`) of that rank:
+    /// a basis mixed inside the data's top right singular subspace.
+    fn signal_fit_and_rotation(
+        noise_seed: u64,
+        rank: usize,
+        modes: ModeKind,
+        rotation_seed: u64,
+    ) -> (
+        HankelOps,
+        BinData,
+        MrdmdOptions,
+        Solved,
+        Mat<f64>,
+        impl FnMut() -> f64,
+    ) {
         let (n, d) = (420, 150);
-        let mut noise = rnd(21);
+        let mut noise = rnd(noise_seed);
         let y: Vec<f64> = tones_on_offset(n, 0.4)
             .iter()
             .enumerate()
@@ -649,19 +664,23 @@ mod tests {
         let ops = HankelOps::new(&y, d);
         let len = n - d;
         let data = BinData::new(&[], 0, len);
+        let mut options = MrdmdOptions::default();
+        options.dmd.rank = Rank::Fixed(rank);
+        options.dmd.modes = modes;
+        let trace = Trace::start(0, 0, len);
+        let exact = solve_explicit(&ops, &[], &data, &options, &trace).unwrap();
+        assert_eq!(exact.sigma.len(), rank);
+        let mut g = rnd(rotation_seed);
+        let a = Mat::from_fn(rank, rank, |i, j| if i == j { 1.0 } else { 1e-3 * g() });
+        let rot = a.qr().compute_Q().to_owned();
+        let rot = Mat::from_fn(rank, rank, |i, j| rot[(i, j)] * rot[(j, j)].signum());
+        (ops, data, options, exact, rot, g)
+    }
+
+    #[test]
+    fn refit_in_own_subspace_matches_the_explicit_fit() {
         for modes in [ModeKind::Projected, ModeKind::Exact] {
-            let mut options = MrdmdOptions::default();
-            options.dmd.rank = Rank::Fixed(9);
-            options.dmd.modes = modes;
-            let trace = Trace::start(0, 0, len);
-            let exact = solve_explicit(&ops, &[], &data, &options, &trace).unwrap();
-            let r = exact.sigma.len();
-            assert_eq!(r, 9);
-            // a rotation close to I: the orthonormal factor of I + 10⁻³ A
-            let mut g = rnd(5);
-            let a = Mat::from_fn(r, r, |i, j| if i == j { 1.0 } else { 1e-3 * g() });
-            let rot = a.qr().compute_Q().to_owned();
-            let rot = Mat::from_fn(r, r, |i, j| rot[(i, j)] * rot[(j, j)].signum());
+            let (ops, data, options, exact, rot, mut g) = signal_fit_and_rotation(21, 9, modes, 5);
             let mixed = Solved {
                 v: &exact.v * &rot,
                 sigma: exact.sigma.iter().map(|s| s * (1.0 + 1e-4 * g())).collect(),
@@ -716,29 +735,11 @@ mod tests {
     /// kept), both mode kinds; and it keeps no row-space factor.
     #[test]
     fn refit_in_a_subspace_by_cholesky_matches_the_householder_qr() {
-        let (n, d) = (420, 150);
-        let mut noise = rnd(23);
-        let y: Vec<f64> = tones_on_offset(n, 0.4)
-            .iter()
-            .enumerate()
-            .map(|(i, v)| v + 0.3 * (0.71 * i as f64).sin() + 1e-3 * noise())
-            .collect();
-        let ops = HankelOps::new(&y, d);
-        let len = n - d;
-        let data = BinData::new(&[], 0, len);
+        let k = 14;
         for modes in [ModeKind::Projected, ModeKind::Exact] {
-            let mut options = MrdmdOptions::default();
-            options.dmd.rank = Rank::Fixed(14);
-            options.dmd.modes = modes;
-            let trace = Trace::start(0, 0, len);
-            let exact = solve_explicit(&ops, &[], &data, &options, &trace).unwrap();
-            let k = exact.sigma.len();
-            assert_eq!(k, 14);
             // a basis of the top k directions mixed inside its span, with
             // scales off by up to 10⁻⁴ relative
-            let mut g = rnd(7);
-            let a = Mat::from_fn(k, k, |i, j| if i == j { 1.0 } else { 1e-3 * g() });
-            let rot = a.qr().compute_Q().to_owned();
+            let (ops, data, options, exact, rot, mut g) = signal_fit_and_rotation(23, k, modes, 7);
             let basis: Mat<f64> = &exact.v * &rot;
             let scale: Vec<f64> = exact.sigma.iter().map(|s| s * (1.0 + 1e-4 * g())).collect();
             for (cols, r) in [(9, 9), (k, 9)] {
