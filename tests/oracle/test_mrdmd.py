@@ -300,16 +300,9 @@ def test_hankel_engine_on_offsets_and_trends(gs, offset, trend):
 def _offset_case_with_a_deflated_slow_mode():
     """The case of `checks/offsets_and_trends.py` (seed 0) that the deflated
     fit missed: n 1629, d 896, two tones on an offset of 1, noise 4e-5."""
-    rng = np.random.default_rng(0)
-    for _ in range(60):
-        n = int(rng.integers(900, 2200))
-        d = int(rng.integers(n // 3, 3 * n // 4))
-        t = np.arange(n)
-        f1, f2 = rng.uniform(0.01, 0.2, 2)
-        off = rng.choice([0.0, 1.0, 5.0, 30.0, 50.0, 200.0]) * rng.choice([-1, 1])
-        tr = rng.choice([0.0, 0.0, 3.0, 20.0]) * rng.choice([-1, 1])
-        noise = 10.0 ** rng.uniform(-6, -2)
-        y = off + tr * t / n + np.cos(f1 * t) + 0.4 * np.sin(f2 * t + 1.0) + noise * rng.standard_normal(n)
+    from checks.offsets_and_trends import signals
+
+    for n, d, *_, y in signals(0, 60):
         if (n, d) == (1629, 896):
             return y, d
     raise AssertionError("the generator no longer draws the case")

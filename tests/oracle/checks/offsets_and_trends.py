@@ -27,10 +27,12 @@ def rel(a, b):
     return np.linalg.norm(np.asarray(a) - np.asarray(b)) / np.linalg.norm(b)
 
 
-def main(seed, signals):
+def signals(seed, count):
+    """The check's signals: (n, d, offset, trend, noise, y) for each of
+    `count` draws of seed `seed` (also used by the oracle tests to
+    regenerate a case)."""
     rng = np.random.default_rng(seed)
-    stable, worst, misses = 0, 0.0, 0
-    for _ in range(signals):
+    for _ in range(count):
         n = int(rng.integers(900, 2200))
         d = int(rng.integers(n // 3, 3 * n // 4))
         t = np.arange(n)
@@ -39,6 +41,12 @@ def main(seed, signals):
         tr = rng.choice([0.0, 0.0, 3.0, 20.0]) * rng.choice([-1, 1])
         noise = 10.0 ** rng.uniform(-6, -2)
         y = off + tr * t / n + np.cos(f1 * t) + 0.4 * np.sin(f2 * t + 1.0) + noise * rng.standard_normal(n)
+        yield n, d, off, tr, noise, y
+
+
+def main(seed, count):
+    stable, worst, misses = 0, 0.0, 0
+    for n, d, off, tr, noise, y in signals(seed, count):
         for rank in [0, 0.9999, 20]:
             kw = dict(svd_rank=float(rank), max_level=4)
             de = gs._core.time_delay_mrdmd(y, d, engine="dense", **kw)

@@ -280,6 +280,70 @@ fn pydmd_rank(svd_rank: &str) -> anyhow::Result<String> {
     })
 }
 
+/// One measurement of `engine` in a fresh child process (this binary,
+/// `bench --child`): `signal` a float64 file or a `sim:` signal, `r_0`
+/// written to `out`; a failure as the child's own sentence.
+fn run_engine_child(
+    exe: &std::path::Path,
+    svd_rank: &str,
+    engine: &str,
+    signal: &str,
+    (delay, max_level): (usize, usize),
+    out: &std::path::Path,
+) -> anyhow::Result<Measured> {
+    let o = Command::new(exe)
+        .args(["bench", "--svd-rank", svd_rank, "--child", engine, signal])
+        .args([delay.to_string(), max_level.to_string()])
+        .arg(out)
+        .output()
+        .context("cannot run the measurement")?;
+    if !o.status.success() {
+        let err = String::from_utf8_lossy(&o.stderr);
+        let err = err.trim();
+        bail!(
+            "{}",
+            if err.is_empty() {
+                format!("the process ended with {}", o.status)
+            } else {
+                err.trim_start_matches("error: ").to_string()
+            }
+        );
+    }
+    parse_child(&String::from_utf8_lossy(&o.stdout))
+}
+
+/// PyDMD's `MrDMD` on the float64 signal `signal` through the timing
+/// script (`runs` runs, the median), `r_0` written to `out`; a failure as
+/// the script's last line of stderr.
+fn run_pydmd(
+    args: &BenchArgs,
+    signal: &std::path::Path,
+    (delay, max_level): (usize, usize),
+    pydmd_rank: &str,
+    runs: usize,
+    out: &std::path::Path,
+) -> anyhow::Result<Measured> {
+    let o = Command::new(&args.python)
+        .arg(&args.pydmd_script)
+        .args(["--signal", &signal.to_string_lossy()])
+        .args(["--delay", &delay.to_string()])
+        .args(["--max-level", &max_level.to_string()])
+        .args(["--svd-rank", pydmd_rank, "--runs", &runs.to_string()])
+        .args(["--out", &out.to_string_lossy()])
+        .output()
+        .with_context(|| format!("cannot run {}", args.python))?;
+    if !o.status.success() {
+        bail!(
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or("PyDMD failed")
+        );
+    }
+    parse_child(&String::from_utf8_lossy(&o.stdout))
+}
+
 /// Runs `gearscope bench`.
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let rank = Rank::parse(&args.svd_rank)?;
@@ -327,36 +391,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         let mut pydmd: Option<(f64, u64, f64, Vec<f64>)> = None;
         if args.python != "none" && name != "paper" {
             let out = args.work_dir.join(format!("{name}.pydmd.r0.f64"));
-            let res = Command::new(&args.python)
-                .arg(&args.pydmd_script)
-                .args(["--signal", &sig_path.to_string_lossy()])
-                .args([
-                    "--delay",
-                    &d.to_string(),
-                    "--max-level",
-                    &max_level.to_string(),
-                ])
-                .args(["--svd-rank", &pydmd_rank, "--runs", &runs.to_string()])
-                .args(["--out", &out.to_string_lossy()])
-                .output();
-            match res {
-                Ok(o) if o.status.success() => {
-                    let text = String::from_utf8_lossy(&o.stdout);
-                    let line = text.lines().last().unwrap_or("");
-                    let mut it = line.split_whitespace();
-                    let secs: f64 = it.next().unwrap_or("nan").parse().unwrap_or(f64::NAN);
-                    let peak: u64 = it.next().unwrap_or("0").parse().unwrap_or(0);
-                    let cpu: f64 = it.next().unwrap_or("nan").parse().unwrap_or(f64::NAN);
-                    pydmd = Some((secs, peak, cpu, read_f64(&out)?));
-                }
-                Ok(o) => eprintln!(
-                    "PyDMD did not run at size {name}: {}",
-                    String::from_utf8_lossy(&o.stderr)
-                        .lines()
-                        .last()
-                        .unwrap_or("")
-                ),
-                Err(e) => eprintln!("PyDMD did not run at size {name}: {e}"),
+            match run_pydmd(&args, &sig_path, (d, max_level), &pydmd_rank, runs, &out) {
+                Ok(m) => pydmd = Some((m.secs, m.peak, m.cpu, read_f64(&out)?)),
+                Err(e) => eprintln!("PyDMD did not run at size {name}: {e:#}"),
             }
         }
         for e in &args.engines {
@@ -369,19 +406,15 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             let mut cpus = Vec::new();
             let mut ranks = String::new();
             for _ in 0..runs {
-                let o = Command::new(&exe)
-                    .args(["bench", "--svd-rank", &args.svd_rank, "--child"])
-                    .args([e.as_str(), &sig_path.to_string_lossy(), &d.to_string()])
-                    .args([&max_level.to_string(), &out.to_string_lossy().to_string()])
-                    .output()
-                    .context("cannot run the measurement")?;
-                if !o.status.success() {
-                    bail!(
-                        "the {e} engine failed at size {name}: {}",
-                        String::from_utf8_lossy(&o.stderr).trim()
-                    );
-                }
-                let m = parse_child(&String::from_utf8_lossy(&o.stdout))?;
+                let m = run_engine_child(
+                    &exe,
+                    &args.svd_rank,
+                    e,
+                    &sig_path.to_string_lossy(),
+                    (d, max_level),
+                    &out,
+                )
+                .with_context(|| format!("the {e} engine failed at size {name}"))?;
                 times.push(m.secs);
                 peaks.push(m.peak as f64);
                 cpus.push(m.cpu);

@@ -66,12 +66,11 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::Path;
-use std::process::Command;
 
 use anyhow::{bail, Context};
 use serde::{Deserialize, Serialize};
 
-use super::{read_f64, rel_l2, write_f64, BenchArgs, Measured};
+use super::{read_f64, rel_l2, write_f64, BenchArgs};
 use crate::evaluate::{Recording, Role};
 
 /// One population scale.
@@ -442,62 +441,6 @@ fn cases(list: &[String], severities: &[f64]) -> anyhow::Result<Vec<Case>> {
     Ok(out)
 }
 
-fn run_child(
-    exe: &Path,
-    svd_rank: &str,
-    engine: &str,
-    signal: &str,
-    s: &Scale,
-    out: &Path,
-) -> anyhow::Result<Measured> {
-    let o = Command::new(exe)
-        .args(["bench", "--svd-rank", svd_rank, "--child", engine, signal])
-        .args([s.delay.to_string(), s.max_level.to_string()])
-        .arg(out)
-        .output()
-        .context("cannot run the measurement")?;
-    if !o.status.success() {
-        let err = String::from_utf8_lossy(&o.stderr);
-        let err = err.trim();
-        bail!(
-            "{}",
-            if err.is_empty() {
-                format!("the process ended with {}", o.status)
-            } else {
-                err.trim_start_matches("error: ").to_string()
-            }
-        );
-    }
-    super::parse_child(&String::from_utf8_lossy(&o.stdout))
-}
-
-fn run_pydmd(args: &BenchArgs, sig: &Path, s: &Scale, out: &Path) -> anyhow::Result<Measured> {
-    let o = Command::new(&args.python)
-        .arg(&args.pydmd_script)
-        .args(["--signal", &sig.to_string_lossy()])
-        .args(["--delay", &s.delay.to_string()])
-        .args(["--max-level", &s.max_level.to_string()])
-        .args([
-            "--svd-rank",
-            &super::pydmd_rank(&args.svd_rank)?,
-            "--runs",
-            "1",
-        ])
-        .args(["--out", &out.to_string_lossy()])
-        .output()
-        .with_context(|| format!("cannot run {}", args.python))?;
-    if !o.status.success() {
-        bail!(
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-                .lines()
-                .last()
-                .unwrap_or("PyDMD failed")
-        );
-    }
-    super::parse_child(&String::from_utf8_lossy(&o.stdout))
-}
-
 fn fmt_s(v: Option<f64>) -> String {
     match v {
         Some(x) if x >= 100.0 => format!("{x:.0}"),
@@ -822,12 +765,12 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             spec.seed
         );
         let r0_path = work.join(format!("{stem}.{}.r0.f64", args.engine));
-        let m = run_child(
+        let m = super::run_engine_child(
             &exe,
             &args.svd_rank,
             &args.engine,
             &spec.child_arg(),
-            &sc,
+            (sc.delay, sc.max_level),
             &r0_path,
         )
         .with_context(|| format!("the {} engine failed on {stem}", args.engine))?;
@@ -839,14 +782,23 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             for rn in &refs {
                 let ref_r0 = work.join(format!("{stem}.{rn}.r0.f64"));
                 let res = if rn == "pydmd" {
-                    run_pydmd(args, &sig_path, &sc, &ref_r0)
+                    super::pydmd_rank(&args.svd_rank).and_then(|rank| {
+                        super::run_pydmd(
+                            args,
+                            &sig_path,
+                            (sc.delay, sc.max_level),
+                            &rank,
+                            1,
+                            &ref_r0,
+                        )
+                    })
                 } else {
-                    run_child(
+                    super::run_engine_child(
                         &exe,
                         &args.svd_rank,
                         rn,
                         &sig_path.to_string_lossy(),
-                        &sc,
+                        (sc.delay, sc.max_level),
                         &ref_r0,
                     )
                 };
