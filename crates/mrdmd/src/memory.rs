@@ -68,8 +68,9 @@ pub const BASE_BYTES: f64 = 40.0e6;
 pub const ATILDE_BYTES_PER_R2: f64 = 84.0;
 
 /// Rank from which the `hankel` engine fits the next level's first bin
-/// beside `Ã`'s eigen-decomposition.
-pub const SPECULATE_RANK: usize = 1000;
+/// beside `Ã`'s eigen-decomposition (why 400: the engine's
+/// `SPECULATE_MIN_RANK`, which is this constant).
+pub const SPECULATE_RANK: usize = 400;
 
 /// What an estimate found.
 #[derive(Debug, Clone, Copy, PartialEq)]
