@@ -78,7 +78,12 @@ def main():
     p.add_argument("--twin", type=float, default=0.01)
     p.add_argument("--indices", default="docs/evaluation/paper-scale/indices.csv")
     a = p.parse_args()
-    first, end = (int(x) for x in a.seeds.split(":"))
+    try:
+        first, end = (int(x) for x in a.seeds.split(":"))
+    except ValueError:
+        p.error(f"--seeds {a.seeds!r}: give FIRST:END, e.g. 0:20")
+    if end <= first:
+        p.error(f"--seeds {a.seeds!r}: END must be above FIRST")
     seeds = range(first, end)
     idx = read_indices(a.indices, a.excitation, a.severity)
     for w in (float(x) for x in a.winds.split(",")):
