@@ -67,9 +67,17 @@ pub const BASE_BYTES: f64 = 40.0e6;
 /// Bytes per `r²` while a bin's `Ã` is decomposed (module docs).
 pub const ATILDE_BYTES_PER_R2: f64 = 84.0;
 
-/// Rank from which the `hankel` engine fits the next level's first bin
-/// beside `Ã`'s eigen-decomposition (why 400: the engine's
-/// `SPECULATE_MIN_RANK`, which is this constant).
+/// Smallest retained rank whose `Ã` eigen-decomposition the `hankel`
+/// engine runs with the next levels' first bins fitted beside it (its
+/// `Speculation`), and from which this estimate counts that fit. faer's
+/// real Schur form gains nothing from a second thread (2997 × 2997: 16.4 s
+/// on one thread, 16.6 s on two), so the other core is idle during it. At
+/// 400 (`Ã` of 611–766 at level 0 of the evaluation grid's
+/// every-4th-sample recordings, 0.16–0.22 s) the chain fits level 1's
+/// first bin and the smaller ones after it in that time: 17 % less wall
+/// time per recording (median of 24, interleaved runs;
+/// docs/benchmarks.md). 200 gave the same; 1000, the earlier value, left
+/// those recordings' other core idle.
 pub const SPECULATE_RANK: usize = 400;
 
 /// What an estimate found.

@@ -21,11 +21,12 @@ use super::fit::fit_bin;
 use super::gram::{BinData, Correction};
 use super::ops::HankelOps;
 use super::outputs::FittedBin;
-use super::speculation::{Beside, Speculation, SpeculativeFits, SPECULATE_MIN_RANK};
+use super::speculation::{Beside, Speculation, SpeculativeFits};
 use super::trace::trace_on;
 use super::HankelEngine;
 use crate::engine::{check_cancel, validate, Decomposition, Request, TimeDelayMrdmd};
 use crate::error::{Error, Result};
+use crate::memory::SPECULATE_RANK;
 use crate::mrdmd::{array_split, effective_max_level, needed_bins, MrdmdOptions};
 
 /// How far a later pass pushes a bin with slow modes past its Gram fit
@@ -110,7 +111,7 @@ pub(super) struct PassSettings<'c> {
     /// first forced level.
     reuse: bool,
     /// Smallest rank whose `Ã` eigen-decomposition has the next level's
-    /// first bin fitted beside it ([`SPECULATE_MIN_RANK`]; `usize::MAX`:
+    /// first bin fitted beside it ([`SPECULATE_RANK`]; `usize::MAX`:
     /// never).
     speculate_min_rank: usize,
     /// Whether a speculation is cancelled as soon as its level's
@@ -126,7 +127,7 @@ impl Default for PassSettings<'_> {
     fn default() -> Self {
         PassSettings {
             reuse: true,
-            speculate_min_rank: SPECULATE_MIN_RANK,
+            speculate_min_rank: SPECULATE_RANK,
             cancel_on_slow: true,
             cancel: None,
         }

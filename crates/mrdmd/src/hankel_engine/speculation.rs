@@ -18,19 +18,6 @@ use std::sync::OnceLock;
 use super::outputs::FittedBin;
 use crate::error::Result;
 
-/// Smallest retained rank whose `Ã` eigen-decomposition runs with the next
-/// levels' first bins fitted beside it ([`Speculation`]). faer's real Schur
-/// form gains nothing from a second thread (2997 × 2997: 16.4 s on one
-/// thread, 16.6 s on two), so the other core is idle during it. At 400
-/// (`Ã` of 611–766 at level 0 of the evaluation grid's every-4th-sample
-/// recordings, 0.16–0.22 s) the chain fits level 1's first bin and the
-/// smaller ones after it in that time: 17 % less wall time per recording
-/// (median of 24, interleaved runs; docs/benchmarks.md). 200 gave the same;
-/// 1000, the earlier value, left those recordings' other core idle.
-/// (The memory estimate counts the chain's fit from the same rank: the
-/// value lives in [`crate::memory::SPECULATE_RANK`].)
-pub(super) const SPECULATE_MIN_RANK: usize = crate::memory::SPECULATE_RANK;
-
 /// Speculative fits keyed by `(level, bin)`, in level order.
 pub(super) type SpeculativeFits = Vec<((usize, usize), Result<FittedBin>)>;
 
