@@ -146,14 +146,28 @@ pub(super) fn deflated_error(
     nfft: usize,
     nx: usize,
 ) -> f64 {
+    let [products, solver, schur] = deflated_error_terms(next, lambda_k, delta, t_max, scale, nfft);
+    GRAM_ERROR_FACTOR * (nx as f64).sqrt() * (products + solver) + schur
+}
+
+/// The three terms of [`deflated_error`]: one column's FFT products' and
+/// eigensolver's (before the sum over `√L` columns and the safety factor)
+/// and the Schur complement's. The trace prints them: which one sets `δ₂`.
+fn deflated_error_terms(
+    next: f64,
+    lambda_k: f64,
+    delta: f64,
+    t_max: f64,
+    scale: f64,
+    nfft: usize,
+) -> [f64; 3] {
     let eps = f64::EPSILON;
     let sw2 = next.max(0.0) + delta;
-    let root_n = (nx as f64).sqrt();
     let fft = (nfft as f64).log2().max(1.0);
     let products = 2.0 * fft * eps * scale * sw2.sqrt();
     let solver = eps * sw2;
     let schur = delta * delta / (lambda_k - delta - t_max).max(f64::MIN_POSITIVE);
-    GRAM_ERROR_FACTOR * root_n * (products + solver) + schur
+    [products, solver, schur]
 }
 
 /// The rank rule on a spectrum given with an error per eigenvalue:
@@ -428,6 +442,19 @@ pub(super) fn refine_rank(
     let delta2 = deflated_error(vals[k], vals[k - 1], delta, t_max, scale, nfft, nx);
     let zeta =
         GRAM_ERROR_FACTOR * (nx as f64).sqrt() * 2.0 * (nfft as f64).log2() * f64::EPSILON * scale;
+    if super::trace::trace_on() {
+        let [products, solver, schur] =
+            deflated_error_terms(vals[k], vals[k - 1], delta, t_max, scale, nfft);
+        let columns = GRAM_ERROR_FACTOR * (nx as f64).sqrt();
+        let (products, solver) = (columns * products, columns * solver);
+        eprintln!(
+            "mrdmd trace: level {} bin {}: the deflated Gram's error's terms: FFT products {products:.2e}, eigensolver {solver:.2e}, Schur complement {schur:.2e} (the Gram's error {delta:.2e}, λ_k {:.3e}, λ_k+1 {:.3e}, data scale {scale:.3e})",
+            where_.0,
+            where_.1,
+            vals[k - 1],
+            vals[k],
+        );
+    }
     let mut decided: Option<(usize, Vec<f64>)> = None;
     let (mu, w) = super::symeig::top_eigen(a, nx, |mu| {
         let (merged_vals, errors) = merged(vals, k, delta, mu, delta2);
