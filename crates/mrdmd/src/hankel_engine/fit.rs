@@ -147,6 +147,15 @@ pub(super) fn slow_indices(eigenvalues: &[c64], max_cycles: f64, len: usize) -> 
         .collect()
 }
 
+/// The largest explicit fit (its data, reflectors, `R` and SVD:
+/// [`crate::memory::explicit_refit_bytes`]) a speculative fit makes beside
+/// another; a larger one is abandoned to the level loop. At paper scale
+/// (`d + 1` = 32001 rows) levels 0–2 (8201–2051 columns, 1.2–7.4 GB) are
+/// above it, level 3 (1026 columns, 0.56 GB) below: the chain beside level
+/// 0 reaches level 3 only after levels 1 and 2, whose memory is freed by
+/// then, so the peak stays level 0's.
+const SPECULATIVE_EXPLICIT_BYTES: f64 = 1.0e9;
+
 /// Fits the DMD of one bin: from its Gram ([`solve_by_gram`]), below the
 /// Gram's leading directions from the deflated Gram where the Gram does not
 /// resolve the rank or the slow-mode boundary ([`super::refine`]), or from
@@ -167,10 +176,23 @@ pub(super) fn fit_bin(
     let rows = ops.d + 1;
     let nx = len - 1;
     let explicit = |why: &str| {
+        let need = crate::memory::explicit_refit_bytes(rows, len);
+        // a speculative fit does not take large explicit data beside
+        // another fit (on top of that fit's own peak): the level loop
+        // makes it
+        if need > SPECULATIVE_EXPLICIT_BYTES && beside.abandon() {
+            if trace_on() {
+                eprintln!("mrdmd trace: level {level} bin {index}: {why}; the fit beside another is abandoned ({:.0} MB of explicit data)", need / 1e6);
+            }
+            return Ok(Solved::without_modes(
+                Mat::zeros(nx, 0),
+                Vec::new(),
+                Some(0.0),
+            ));
+        }
         if trace_on() {
             eprintln!("mrdmd trace: level {level} bin {index}: {why}; explicit data, QR and SVD");
         }
-        let need = crate::memory::explicit_refit_bytes(rows, len);
         if let Some(allowed) = ops.fallback_memory {
             if need > allowed as f64 {
                 return Err(crate::Error::MemoryBudget {
@@ -280,9 +302,12 @@ pub(super) fn fit_bin(
                                 let why = "an eigenvalue of Ã is within the Gram's error of the slow-mode boundary";
                                 let mut refit_tried = false;
                                 let refit = if solved.deflation.is_none() && force == Force::No {
-                                    if let Beside::Speculative(flag) = beside {
-                                        // as in `solve_by_gram`: not beside another fit
-                                        flag.store(true, std::sync::atomic::Ordering::Relaxed);
+                                    if let Beside::Speculative(chain) = beside {
+                                        // the refit runs on both cores in the
+                                        // level loop, which resumes from this
+                                        // Gram fit; the chain's fits before it
+                                        // stand
+                                        chain.hand_over((level, index), solved);
                                         None
                                     } else {
                                         if trace_on() {
@@ -295,7 +320,12 @@ pub(super) fn fit_bin(
                                             &data,
                                             options,
                                             (level, index),
-                                            (mode, Beside::Nothing),
+                                            // the next levels' first bins
+                                            // beside its `Ã` where they did
+                                            // not run beside the Gram fit's
+                                            // (a fit resumed from a chain's
+                                            // Gram fit)
+                                            (mode, beside),
                                             &trace,
                                             Some(&solved),
                                         )?;

@@ -268,11 +268,11 @@ pub(super) fn solve_by_gram(
                         deflate = super::refine::split(vals, delta, t_max);
                     }
                     // a fit beside another that needs the deflated Gram (a
-                    // second L × L eigen-decomposition) is abandoned and
-                    // made in the level loop: what it computes must not
-                    // depend on what runs beside it
-                    if let (Some(_), Beside::Speculative(flag)) = (deflate, beside) {
-                        flag.store(true, Ordering::Relaxed);
+                    // second L × L eigen-decomposition, on one core beside
+                    // the other fit) is abandoned to the level loop, which
+                    // makes it on both cores; the chain's fits before it
+                    // stand
+                    if deflate.is_some() && beside.abandon() {
                         deflate = None;
                     }
                 }
@@ -424,7 +424,7 @@ pub(super) fn solve_by_gram(
                         if next.cancel_on_slow
                             && !slow_indices(vals, options.max_cycles, data.len).is_empty()
                         {
-                            next.cancel.store(true, Ordering::Relaxed);
+                            next.chain.cancel.store(true, Ordering::Relaxed);
                         }
                     }
                     eig

@@ -11,17 +11,17 @@
 //! `mod.rs` (issue 26).
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 
 use faer::Mat;
 use rayon::prelude::*;
 
 use super::acceptance::{l2_norm, subspace_refit_pays, SLOW_MODE_TOLERANCE};
-use super::fit::fit_bin;
+use super::fit::{fit_bin, Solved};
 use super::gram::{BinData, Correction};
 use super::ops::HankelOps;
 use super::outputs::FittedBin;
-use super::speculation::{Beside, Speculation, SpeculativeFits};
+use super::speculation::{Beside, Chain, Speculation, SpeculativeFits};
 use super::trace::trace_on;
 use super::HankelEngine;
 use crate::engine::{check_cancel, validate, Decomposition, Request, TimeDelayMrdmd};
@@ -154,6 +154,8 @@ pub(super) struct PassStats {
     /// Chains cancelled because their level's eigenvalues showed slow modes
     /// (their fits, if any had started, count as discarded).
     speculations_cancelled: usize,
+    /// Bins the level loop fitted from the Gram fit a chain handed over.
+    speculative_resumed: usize,
 }
 
 impl HankelEngine {
@@ -222,6 +224,9 @@ impl HankelEngine {
             // speculative fits of this and the next levels' first bins, from
             // a level before
             let mut carried: SpeculativeFits = Vec::new();
+            // and the Gram fit of the bin where such a chain stopped, for
+            // that bin's fit to resume from
+            let mut carried_resume: Option<((usize, usize), Solved)> = None;
             for l in 0..=max_level {
                 check_cancel(settings.cancel)?;
                 let before = prior.next();
@@ -247,6 +252,22 @@ impl HankelEngine {
                             .first()
                             .is_some_and(|(k, _)| Some(*k) == todo.first().map(|b| (b.0, b.1)))
                             .then(|| carried.remove(0).1);
+                        let first = todo.first().map(|b| (b.0, b.1));
+                        let resumes = carried_resume
+                            .as_ref()
+                            .is_some_and(|(k, _)| mine.is_none() && Some(*k) == first);
+                        let resume: Mutex<Option<Solved>> = Mutex::new(
+                            carried_resume
+                                .take_if(|_| resumes)
+                                .map(|(_, solved)| solved),
+                        );
+                        if resume.lock().is_ok_and(|r| r.is_some()) {
+                            count(&|s| s.speculative_resumed += 1);
+                            if trace_on() {
+                                let (l1, j) = first.expect("a resumed bin is this level's first");
+                                eprintln!("mrdmd trace: level {l1} bin {j}: resumes from its Gram fit beside an earlier level's");
+                            }
+                        }
                         // the next levels' first bins, fitted beside this
                         // level's only one (first pass)
                         let chain: Vec<(usize, usize, usize, usize)> = if forced.is_empty()
@@ -266,10 +287,10 @@ impl HankelEngine {
                         } else {
                             Vec::new()
                         };
-                        let speculative_fit = |cancel: &AtomicBool| {
+                        let speculative_fit = |flags: &Chain| {
                             let mut out: SpeculativeFits = Vec::new();
                             for &b in &chain {
-                                if cancel.load(Ordering::Relaxed)
+                                if flags.cancel.load(Ordering::Relaxed)
                                     || check_cancel(settings.cancel).is_err()
                                 {
                                     break;
@@ -282,8 +303,13 @@ impl HankelEngine {
                                     request.modes,
                                     (self.options.mode, Force::No),
                                     None,
-                                    Beside::Speculative(cancel),
+                                    Beside::Speculative(flags),
                                 );
+                                // an abandoned fit is the level loop's to
+                                // make; the ones before it stand
+                                if flags.abandoned.load(Ordering::Relaxed) {
+                                    break;
+                                }
                                 // the chain's next fit assumes this one
                                 // subtracts nothing
                                 let stop = !matches!(&fit, Ok(f) if f.update.is_none());
@@ -297,7 +323,7 @@ impl HankelEngine {
                         let speculation = (!chain.is_empty()).then(|| Speculation {
                             fit: &speculative_fit,
                             result: OnceLock::new(),
-                            cancel: AtomicBool::new(false),
+                            chain: Chain::new(),
                             min_rank: settings.speculate_min_rank,
                             cancel_on_slow: settings.cancel_on_slow,
                         });
@@ -330,20 +356,31 @@ impl HankelEngine {
                                         b,
                                         request.modes,
                                         (self.options.mode, force),
-                                        old.and_then(|o| o.gram_fit),
+                                        old.and_then(|o| o.gram_fit).or_else(|| {
+                                            (Some(key) == first)
+                                                .then(|| resume.lock().ok()?.take())
+                                                .flatten()
+                                        }),
                                         beside,
                                     ),
                                 }
                             })
                             .collect::<Result<Vec<_>>>();
                         if let Some(sp) = speculation {
-                            let cancelled = sp.cancel.load(Ordering::Relaxed);
+                            let cancelled = sp.chain.cancel.load(Ordering::Relaxed);
                             match sp.result.into_inner() {
                                 Some(fits) if cancelled => count(&|s| {
                                     s.speculations_cancelled += 1;
                                     s.speculative_discarded += fits.len();
                                 }),
-                                Some(fits) => carried = fits,
+                                Some(fits) => {
+                                    carried = fits;
+                                    carried_resume = sp
+                                        .chain
+                                        .resume
+                                        .into_inner()
+                                        .unwrap_or_else(|e| e.into_inner());
+                                }
                                 None => {}
                             }
                         }
@@ -399,7 +436,8 @@ impl HankelEngine {
                 }
                 // the speculative fits assumed the corrections unchanged
                 if !new_corr.is_empty() {
-                    let dropped = carried.drain(..).count();
+                    let dropped =
+                        carried.drain(..).count() + carried_resume.take().map_or(0, |_| 1);
                     count(&|s| s.speculative_discarded += dropped);
                 }
                 if trace_on() {
@@ -755,5 +793,63 @@ mod tests {
             kept >= 6 && discarded >= 2,
             "kept {kept}, discarded {discarded}"
         );
+    }
+
+    /// A fit of the chain beside level 0's `Ã` whose Gram fit has an
+    /// eigenvalue of `Ã` at the slow-mode boundary hands that Gram fit over
+    /// (`Chain::hand_over`): the level loop refits the bin from the deflated
+    /// Gram on both cores, resuming from it instead of solving its Gram
+    /// again, and the result is bit for bit the one without fits beside. The
+    /// signals: a strong tone (amplitude 10³, which sets the Gram's error),
+    /// a weak one, noise 10⁻¹ (so the Gram resolves the rank) and a tone a
+    /// relative `η` = ±10⁻⁴ … ±10⁻⁶ from level 1's slow-mode boundary (fast
+    /// at level 0, whose boundary is half as far), projected and exact
+    /// modes. Fails when no case hands over (the test would check nothing)
+    /// or when a resumed fit differs.
+    #[test]
+    fn a_chain_fit_at_the_slow_mode_boundary_is_resumed_by_the_level_loop() {
+        let (n, d) = (3000, 2000);
+        let edge1 = 2.0 * std::f64::consts::PI / ((n - d) as f64 / 2.0);
+        let mut resumed = 0;
+        for (eta, seed) in [
+            (1e-4, 3),
+            (-1e-4, 13),
+            (1e-5, 5),
+            (-1e-5, 7),
+            (1e-6, 9),
+            (-1e-6, 11),
+        ] {
+            for modes in [ModeKind::Projected, ModeKind::Exact] {
+                let mut next = rnd(seed);
+                let y: Vec<f64> = (0..n)
+                    .map(|i| {
+                        let t = i as f64;
+                        1e3 * (0.0221 * t).cos()
+                            + 0.4 * (0.0569 * t + 1.0).sin()
+                            + 0.3 * (edge1 * (1.0 + eta) * t + 0.7).cos()
+                            + 1e-1 * next()
+                    })
+                    .collect();
+                let opts = MrdmdOptions {
+                    dmd: crate::DmdOptions {
+                        rank: Rank::OptimalHardThreshold,
+                        modes,
+                    },
+                    max_level: 3,
+                    max_cycles: 1.0,
+                };
+                let what = format!("eta {eta:e} seed {seed} {modes:?}");
+                let (stats, _) = same_with_and_without_fits_beside(
+                    HankelEngine::default(),
+                    (&y, d),
+                    &opts,
+                    &Request::default(),
+                    &what,
+                );
+                eprintln!("{what}: {stats:?}");
+                resumed += stats.speculative_resumed;
+            }
+        }
+        assert!(resumed > 0, "no chain fit was handed over");
     }
 }

@@ -13,8 +13,9 @@
 //! code was moved here unchanged from `mod.rs` (issue 26).
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 
+use super::fit::Solved;
 use super::outputs::FittedBin;
 use crate::error::Result;
 
@@ -33,10 +34,11 @@ pub(super) type SpeculativeFits = Vec<((usize, usize), Result<FittedBin>)>;
 pub(super) struct Speculation<'a> {
     /// The chain of speculative fits (`fit_bin` with
     /// [`Beside::Speculative`]).
-    pub(super) fit: &'a (dyn Fn(&AtomicBool) -> SpeculativeFits + Sync),
+    pub(super) fit: &'a (dyn Fn(&Chain) -> SpeculativeFits + Sync),
     /// Its fits, once it has run.
     pub(super) result: OnceLock<SpeculativeFits>,
-    pub(super) cancel: AtomicBool,
+    /// The chain's flags (`cancel` set by the level beside it).
+    pub(super) chain: Chain,
     pub(super) min_rank: usize,
     /// Whether `cancel` is set on slow modes (off only in a test that
     /// checks the level loop's own check).
@@ -45,7 +47,7 @@ pub(super) struct Speculation<'a> {
 
 impl Speculation<'_> {
     pub(super) fn run(&self) {
-        self.result.get_or_init(|| (self.fit)(&self.cancel));
+        self.result.get_or_init(|| (self.fit)(&self.chain));
     }
 }
 
@@ -58,12 +60,60 @@ pub(super) enum Beside<'a> {
     /// eigen-decomposition.
     Next(&'a Speculation<'a>),
     /// The fit is itself speculative: it stops early (a meaningless result
-    /// the caller discards) once the flag is set.
-    Speculative(&'a AtomicBool),
+    /// the caller discards) once the chain is cancelled or the fit
+    /// abandons itself.
+    Speculative(&'a Chain),
+}
+
+/// The flags of a chain of speculative fits: its cancellation (set when
+/// the level it runs beside shows slow modes: every fit is discarded) and
+/// the abandonment of its last fit (set by a fit that would need a second
+/// `L × L` eigen-decomposition or large explicit data beside the other
+/// fit: the chain stops there, the fits before it stand, and the level loop
+/// makes the abandoned one on both cores, resuming from its Gram fit where
+/// the fit [hands it over](Chain::hand_over)).
+pub(super) struct Chain {
+    pub(super) cancel: AtomicBool,
+    pub(super) abandoned: AtomicBool,
+    /// The abandoned fit's bin and Gram fit, for the level loop to resume
+    /// from (its data are those the level loop fits when the fits before
+    /// it subtract nothing, so it is the Gram fit the level loop would
+    /// compute).
+    pub(super) resume: Mutex<Option<((usize, usize), Solved)>>,
+}
+
+impl Chain {
+    pub(super) fn new() -> Chain {
+        Chain {
+            cancel: AtomicBool::new(false),
+            abandoned: AtomicBool::new(false),
+            resume: Mutex::new(None),
+        }
+    }
+
+    /// Abandons the chain's current fit, bin `key`, leaving its Gram fit
+    /// `solved` for the level loop.
+    pub(super) fn hand_over(&self, key: (usize, usize), solved: Solved) {
+        *self.resume.lock().unwrap_or_else(|e| e.into_inner()) = Some((key, solved));
+        self.abandoned.store(true, Ordering::Relaxed);
+    }
 }
 
 impl Beside<'_> {
     pub(super) fn cancelled(&self) -> bool {
-        matches!(self, Beside::Speculative(flag) if flag.load(Ordering::Relaxed))
+        matches!(self, Beside::Speculative(chain)
+            if chain.cancel.load(Ordering::Relaxed) || chain.abandoned.load(Ordering::Relaxed))
+    }
+
+    /// A speculative fit gives up (the level loop fits the bin itself);
+    /// `false` (and nothing set) for any other fit.
+    pub(super) fn abandon(&self) -> bool {
+        match self {
+            Beside::Speculative(chain) => {
+                chain.abandoned.store(true, Ordering::Relaxed);
+                true
+            }
+            _ => false,
+        }
     }
 }

@@ -441,13 +441,18 @@ fn balanced_runs(tiles: &[Tile], parts: usize) -> Vec<&[Tile]> {
     runs
 }
 
+/// Runs of tiles in [`sym_lower_times`], each summed into its own
+/// accumulator (four per thread on two threads; the same on one, so that
+/// the rounding does not depend on the threads).
+const SYMM_RUNS: usize = 8;
+
 /// `A V` for the symmetric `A` whose lower triangle is stored, reading each
 /// stored entry once: the lower triangle in tiles (a [`BLOCK_COLS`]-column
 /// diagonal block by one GEMM on its symmetrised copy, then
 /// [`SYMM_TILE_ROWS`]-row tiles below it, each tile `C` used twice while it
-/// sits in L2: `Y_R += C V_J`, `Y_J += Cᵀ V_R`). In parallel the tiles are
-/// cut into contiguous runs of equal area, four per thread, each run into a
-/// private accumulator, summed at the end (block columns as work items were
+/// sits in L2: `Y_R += C V_J`, `Y_J += Cᵀ V_R`). The tiles are cut into
+/// [`SYMM_RUNS`] contiguous runs of equal area, each run into a private
+/// accumulator, summed at the end in run order (block columns as work items were
 /// unbalanced: at `m = 1000`, 8 columns of heights 1000 … 104 gave 26
 /// GFLOP/s on two threads against 18 on one).
 fn sym_lower_times(a: MatRef<'_, f64>, v: MatRef<'_, f64>, par: Par) -> Mat<f64> {
@@ -494,21 +499,30 @@ fn sym_lower_times(a: MatRef<'_, f64>, v: MatRef<'_, f64>, par: Par) -> Mat<f64>
         y
     };
     let tiles = lower_tiles(m, SYMM_TILE_ROWS);
-    if par.degree() <= 1 || tiles.len() < 2 {
-        return tiles.iter().fold(Mat::zeros(m, k), tile);
+    // one accumulator per run, summed in run order: the rounding is fixed
+    // by the runs alone, whichever thread computes which run and whenever
+    // (rayon's `fold` makes one accumulator per split, and its splits
+    // follow the work stealing: the same Gram gave eigenvalues 10⁻¹⁵ apart
+    // beside a busy core and beside an idle one)
+    let runs = balanced_runs(&tiles, SYMM_RUNS);
+    let mut parts: Vec<Mat<f64>> = if par.degree() <= 1 {
+        runs.iter()
+            .map(|run| run.iter().fold(Mat::zeros(m, k), tile))
+            .collect()
+    } else {
+        runs.into_par_iter()
+            .map(|run| run.iter().fold(Mat::zeros(m, k), tile))
+            .collect()
+    };
+    let mut y = if parts.is_empty() {
+        Mat::zeros(m, k)
+    } else {
+        parts.remove(0)
+    };
+    for p in &parts {
+        y += p;
     }
-    // one accumulator per rayon split (not per run), summed in place
-    balanced_runs(&tiles, 4 * par.degree())
-        .into_par_iter()
-        .fold(
-            || Mat::<f64>::zeros(m, k),
-            |acc, run| run.iter().fold(acc, tile),
-        )
-        .reduce_with(|mut x, y| {
-            x += y;
-            x
-        })
-        .unwrap_or_else(|| Mat::zeros(m, k))
+    y
 }
 
 /// `A ← A − V Wᵀ − W Vᵀ` (`V`, `W` given as column blocks, `V = [V₁ V₂ …]`)
@@ -1593,6 +1607,39 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `A V` gives the same bits on one thread, on two, and on two of
+    /// which one is busy with other work: its rounding is fixed by the
+    /// runs of tiles alone (until 2026-12-22 rayon's `fold` made one
+    /// accumulator per split, and the splits followed the work stealing, so
+    /// a fit beside a busy core could differ from the same fit on idle
+    /// ones in the last bits).
+    #[test]
+    fn symmetric_product_has_the_same_bits_however_the_threads_run() {
+        let (m, k) = (1300, 64);
+        let a = sym(m, 41);
+        let v = sym(m, 43).subcols(0, k).to_owned();
+        let seq = sym_lower_times(a.as_ref(), v.as_ref(), Par::Seq);
+        let par = sym_lower_times(a.as_ref(), v.as_ref(), Par::rayon(2));
+        assert!(seq == par, "one thread against two");
+        let done = std::sync::atomic::AtomicBool::new(false);
+        let (_, busy) = rayon::join(
+            || {
+                // the other core busy until the product is done
+                let mut x = 1.0f64;
+                while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                    x = (x * 1.000001).sin() + 1.0;
+                }
+                x
+            },
+            || {
+                let y = sym_lower_times(a.as_ref(), v.as_ref(), Par::rayon(2));
+                done.store(true, std::sync::atomic::Ordering::Relaxed);
+                y
+            },
+        );
+        assert!(seq == busy, "beside a busy thread");
     }
 
     #[test]
