@@ -135,7 +135,8 @@ pub(super) fn deflated_gram(
 /// (`2 log₂N ε scale σ_W` per column, `σ_W² ≤ λ_{k+1} + δ`), the
 /// eigensolver's `ε ‖A'‖` and the Schur complement's `δ²/(λ_k − δ − t)`,
 /// each column bound summed over `√L` columns, with the Gram's safety
-/// factor.
+/// factor. Also the three terms as summed (the trace prints them: which
+/// one sets `δ₂`).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn deflated_error(
     next: f64,
@@ -145,29 +146,18 @@ pub(super) fn deflated_error(
     scale: f64,
     nfft: usize,
     nx: usize,
-) -> f64 {
-    let [products, solver, schur] = deflated_error_terms(next, lambda_k, delta, t_max, scale, nfft);
-    GRAM_ERROR_FACTOR * (nx as f64).sqrt() * (products + solver) + schur
-}
-
-/// The three terms of [`deflated_error`]: one column's FFT products' and
-/// eigensolver's (before the sum over `√L` columns and the safety factor)
-/// and the Schur complement's. The trace prints them: which one sets `δ₂`.
-fn deflated_error_terms(
-    next: f64,
-    lambda_k: f64,
-    delta: f64,
-    t_max: f64,
-    scale: f64,
-    nfft: usize,
-) -> [f64; 3] {
+) -> (f64, [f64; 3]) {
     let eps = f64::EPSILON;
     let sw2 = next.max(0.0) + delta;
+    let columns = GRAM_ERROR_FACTOR * (nx as f64).sqrt();
     let fft = (nfft as f64).log2().max(1.0);
     let products = 2.0 * fft * eps * scale * sw2.sqrt();
     let solver = eps * sw2;
     let schur = delta * delta / (lambda_k - delta - t_max).max(f64::MIN_POSITIVE);
-    [products, solver, schur]
+    (
+        columns * (products + solver) + schur,
+        [columns * products, columns * solver, schur],
+    )
 }
 
 /// The rank rule on a spectrum given with an error per eigenvalue:
@@ -439,14 +429,11 @@ pub(super) fn refine_rank(
     let t_max = max_squared_threshold(rule, vals, delta, rows, nx);
     let scale = data.fft_scale(ops, corr);
     let nfft = 2 * ops.signal().len();
-    let delta2 = deflated_error(vals[k], vals[k - 1], delta, t_max, scale, nfft, nx);
+    let (delta2, [products, solver, schur]) =
+        deflated_error(vals[k], vals[k - 1], delta, t_max, scale, nfft, nx);
     let zeta =
         GRAM_ERROR_FACTOR * (nx as f64).sqrt() * 2.0 * (nfft as f64).log2() * f64::EPSILON * scale;
     if super::trace::trace_on() {
-        let [products, solver, schur] =
-            deflated_error_terms(vals[k], vals[k - 1], delta, t_max, scale, nfft);
-        let columns = GRAM_ERROR_FACTOR * (nx as f64).sqrt();
-        let (products, solver) = (columns * products, columns * solver);
         eprintln!(
             "mrdmd trace: level {} bin {}: the deflated Gram's error's terms: FFT products {products:.2e}, eigensolver {solver:.2e}, Schur complement {schur:.2e} (the Gram's error {delta:.2e}, λ_k {:.3e}, λ_k+1 {:.3e}, data scale {scale:.3e})",
             where_.0,
