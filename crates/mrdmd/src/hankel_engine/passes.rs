@@ -11,7 +11,7 @@
 //! `mod.rs` (issue 26).
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Mutex, OnceLock};
+use std::sync::OnceLock;
 
 use faer::Mat;
 use rayon::prelude::*;
@@ -248,20 +248,16 @@ impl HankelEngine {
                         before.resize_with(todo.len(), || None);
                         // this level's first bin, fitted beside a level
                         // before's
+                        let first = todo.first().map(|b| (b.0, b.1));
                         let mine: Option<Result<FittedBin>> = carried
                             .first()
-                            .is_some_and(|(k, _)| Some(*k) == todo.first().map(|b| (b.0, b.1)))
+                            .is_some_and(|(k, _)| Some(*k) == first)
                             .then(|| carried.remove(0).1);
-                        let first = todo.first().map(|b| (b.0, b.1));
-                        let resumes = carried_resume
-                            .as_ref()
-                            .is_some_and(|(k, _)| mine.is_none() && Some(*k) == first);
-                        let resume: Mutex<Option<Solved>> = Mutex::new(
-                            carried_resume
-                                .take_if(|_| resumes)
-                                .map(|(_, solved)| solved),
-                        );
-                        if resume.lock().is_ok_and(|r| r.is_some()) {
+                        // or the Gram fit it was abandoned with
+                        let resume: Option<Solved> = carried_resume
+                            .take_if(|(k, _)| mine.is_none() && Some(*k) == first)
+                            .map(|(_, solved)| solved);
+                        if resume.is_some() {
                             count(&|s| s.speculative_resumed += 1);
                             if trace_on() {
                                 let (l1, j) = first.expect("a resumed bin is this level's first");
@@ -333,14 +329,17 @@ impl HankelEngine {
                         }
                         let mut done: Vec<Option<Result<FittedBin>>> = vec![mine];
                         done.resize_with(todo.len(), || None);
+                        let mut resumed: Vec<Option<Solved>> = vec![resume];
+                        resumed.resize_with(todo.len(), || None);
                         // Large bins parallelise inside (faer, FFT columns);
                         // many small bins parallelise across bins.
                         let fitted = todo
                             .par_iter()
                             .zip(before.into_par_iter())
                             .zip(done.into_par_iter())
+                            .zip(resumed.into_par_iter())
                             .with_max_len(1)
-                            .map(|((&b, old), done)| {
+                            .map(|(((&b, old), done), resumed)| {
                                 if let Some(done) = done {
                                     return done;
                                 }
@@ -356,11 +355,7 @@ impl HankelEngine {
                                         b,
                                         request.modes,
                                         (self.options.mode, force),
-                                        old.and_then(|o| o.gram_fit).or_else(|| {
-                                            (Some(key) == first)
-                                                .then(|| resume.lock().ok()?.take())
-                                                .flatten()
-                                        }),
+                                        old.and_then(|o| o.gram_fit).or(resumed),
                                         beside,
                                     ),
                                 }
